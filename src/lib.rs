@@ -2,6 +2,7 @@
 #![deny(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod cascade;
 pub mod error;
 pub mod geometry;
 pub mod gradient;
@@ -11,6 +12,7 @@ pub mod model;
 pub mod pipeline;
 pub mod poseset;
 pub mod pyramid;
+pub mod rng;
 pub mod skeleton;
 pub mod torus;
 #[cfg(feature = "train")]

@@ -3,17 +3,18 @@
 //! ```text
 //! cascade-pose bench [--sizes 320x240,640x480] [--frames N]   ms per frame of each HOG stage
 //! cascade-pose train data --out DIR [--seed N] [--data DIR] ...   the training crops (--features train)
+//! cascade-pose train cascades --out FILE [--seed N] ...            the pose classifier (--features train)
+//! cascade-pose eval classes --model FILE [--data DIR] ...          its accuracy on held-out crops
 //! cascade-pose version
 //! ```
 //!
-//! The detector, tracker and evaluation verbs (`detect`, `track`, `eval`) and the other training
-//! verbs arrive with those stages.
+//! The detector and tracker verbs (`detect`, `track`) arrive with those stages.
 
 use cascade_pose::pipeline::{FrameOptions, FrameProcessor};
 use std::process::ExitCode;
 use std::time::Instant;
 
-const USAGE: &str = "usage:
+pub(crate) const USAGE: &str = "usage:
   cascade-pose bench [--sizes WxH[,WxH...]] [--frames N]
       time the HOG stages (gray, gradients + integral histograms, glyph cells) on synthetic textured
       frames; prints the median and 90th percentile ms per stage per size (default 320x240,640x480,
@@ -22,6 +23,16 @@ const USAGE: &str = "usage:
                           [--renders-per-class K] [--negatives TRAIN,TEST] [--clusters K] [--threads T]
       build the aligned 96x160 training crops and their pose-set manifest from ../shared/data
       (needs a build with --features train)
+  cascade-pose train cascades --out FILE [--data DIR] [--seed N] [--data-seed N] [--renders-per-class K]
+                              [--views V] [--phases P] [--candidates N] [--keep N] [--ship-keep N]
+                              [--per-class N] [--cascades N] [--max-branches K] [--threads T]
+      train the randomized hierarchical cascades (thesis ch. 6) on the rendered and TUD training crops,
+      write the blob (pools cut to --ship-keep rejectors, 8-bit weights) and print the report and the
+      held-out accuracy sweep (needs --features train)
+  cascade-pose eval classes --model FILE [--data DIR] [--data-seed N] [--renders-per-class K]
+                            [--keeps 10,50,100,400] [--counts 1,10,100,1000] [--seed N]
+      held-out accuracy of a cascades blob on rendered and real (TUD) test crops, per n_h and n_c
+      (needs --features train)
   cascade-pose version";
 
 fn main() -> ExitCode {
@@ -29,6 +40,7 @@ fn main() -> ExitCode {
     let result = match args.first().map(String::as_str) {
         Some("bench") => bench(&args[1..]),
         Some("train") => train(&args[1..]),
+        Some("eval") => eval(&args[1..]),
         Some("version") => {
             println!("cascade-pose {}", cascade_pose::VERSION);
             Ok(())
@@ -54,23 +66,66 @@ fn train(_: &[String]) -> Result<(), String> {
     Err("this build has no training tools: build with `cargo run --release --features train --bin cascade-pose`".into())
 }
 
+#[cfg(not(feature = "train"))]
+fn eval(_: &[String]) -> Result<(), String> {
+    Err("this build has no evaluation tools: build with `cargo run --release --features train --bin cascade-pose`"
+        .into())
+}
+
 #[cfg(feature = "train")]
 fn train(args: &[String]) -> Result<(), String> {
+    match args.first().map(String::as_str) {
+        Some("data") => train_data(&args[1..]),
+        Some("cascades") => classifier::train_cascades(&args[1..]),
+        Some(other) => Err(format!("unknown training verb `{other}` (known: data, cascades)")),
+        None => Err(USAGE.to_string()),
+    }
+}
+
+#[cfg(feature = "train")]
+fn eval(args: &[String]) -> Result<(), String> {
+    match args.first().map(String::as_str) {
+        Some("classes") => classifier::eval_classes(&args[1..]),
+        Some(other) => Err(format!("unknown evaluation verb `{other}` (known: classes)")),
+        None => Err(USAGE.to_string()),
+    }
+}
+
+/// A progress bar on stderr, redrawn at most every 200 ms.
+#[cfg(feature = "train")]
+fn progress_bar() -> impl Fn(&str, usize, usize) + Sync {
+    use std::io::Write;
+    let last = std::sync::Mutex::new(Instant::now());
+    move |stage: &str, done: usize, total: usize| {
+        let mut last = last.lock().unwrap_or_else(|p| p.into_inner());
+        if done == total || last.elapsed().as_millis() > 200 {
+            *last = Instant::now();
+            let width = 30;
+            let filled = (done * width).checked_div(total).unwrap_or(width).min(width);
+            eprint!("\r{stage:<16} [{}{}] {done}/{total}   ", "#".repeat(filled), " ".repeat(width - filled));
+            if done == total {
+                eprintln!();
+            }
+            let _ = std::io::stderr().flush();
+        }
+    }
+}
+
+#[cfg(feature = "train")]
+#[path = "cascade-pose/classifier.rs"]
+mod classifier;
+
+#[cfg(feature = "train")]
+fn train_data(args: &[String]) -> Result<(), String> {
     use cascade_pose::train::classes::TorusGrid;
     use cascade_pose::train::dataset::{self, DataOptions, DataSources};
-    use std::io::Write;
     use std::path::PathBuf;
 
-    match args.first().map(String::as_str) {
-        Some("data") => {}
-        Some(other) => return Err(format!("unknown training verb `{other}` (known: data)")),
-        None => return Err(USAGE.to_string()),
-    }
     let mut options = DataOptions::default();
     let mut out: Option<PathBuf> = None;
     let mut data = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data"));
     let (mut views, mut phases) = (options.grid.views(), options.grid.phases());
-    let mut it = args[1..].iter();
+    let mut it = args.iter();
     let number = |flag: &str, v: Option<&String>| -> Result<usize, String> {
         v.ok_or_else(|| format!("{flag} needs a value"))?
             .parse()
@@ -109,20 +164,7 @@ fn train(args: &[String]) -> Result<(), String> {
         sources.inria_positives.len(),
         sources.negatives.as_ref().map_or(0, |n| n.images.len()),
     );
-    let last = std::sync::Mutex::new(Instant::now());
-    let progress = |stage: &str, done: usize, total: usize| {
-        let mut last = last.lock().unwrap_or_else(|p| p.into_inner());
-        if done == total || last.elapsed().as_millis() > 200 {
-            *last = Instant::now();
-            let width = 30;
-            let filled = (done * width).checked_div(total).unwrap_or(width).min(width);
-            eprint!("\r{stage:<16} [{}{}] {done}/{total}   ", "#".repeat(filled), " ".repeat(width - filled));
-            if done == total {
-                eprintln!();
-            }
-            let _ = std::io::stderr().flush();
-        }
-    };
+    let progress = progress_bar();
     let set = dataset::build(&sources, &options, &progress).map_err(|e| e.to_string())?;
     dataset::write(&set, &options, &out).map_err(|e| e.to_string())?;
     let sheets = dataset::write_sheets(&set, &options, &out).map_err(|e| e.to_string())?;
@@ -196,7 +238,7 @@ fn train(args: &[String]) -> Result<(), String> {
                 let p = edges.probability(classes, DEFAULT_TAU)?;
                 LlrMap::new(&p, &p_all).ok().map(|m| m.value)
             };
-            match hierarchy::build(options.grid.len(), llr, None) {
+            match hierarchy::build(options.grid.len(), llr, &hierarchy::HierarchyOptions::default()) {
                 Ok(h) => println!(
                     "class hierarchy of the rendered train crops: {} levels, {} branches, {} under the root ({:.1} s)",
                     h.levels,

@@ -45,6 +45,8 @@
 //! allocate more than a small multiple of its own length (itself capped at [`MAX_BLOB_BYTES`]).
 //! Nothing in this module panics on any input.
 
+pub mod cascades;
+
 use crate::error::{Error, Result};
 
 /// The first four bytes of every model blob.

@@ -16,6 +16,24 @@
 //! similarity threshold, pairs farther apart than it are not taken, a node with no pair under it
 //! stays on its own (an outlier class), and when no pair is left under it the remaining nodes
 //! become the root's branches. A node may have 2 or more branches.
+//!
+//! # The fan-out cap (a documented departure)
+//!
+//! Taken literally, the rule is single linkage run until every node is covered, and the last node
+//! to find a partner decides how many pairs are taken before it. On a continuous pose-viewpoint
+//! torus every class is about as close to its neighbours as they are to theirs, so the chain of
+//! cluster merges (the fourth case) runs round the whole torus: on our rendered 192 classes the
+//! first level is one cluster of 188 classes and two pairs, or a single cluster of all 192 once the
+//! maps are smoothed (`examples/hierarchy_probe.rs`). The thesis's MoBo hierarchy (112 branches
+//! for 64 classes) is nothing like that, and a node with 190 branches makes every cascade test 190
+//! rejectors. [`HierarchyOptions::max_branches`] caps the nodes a cluster may gather: a pair is
+//! skipped when the join or merge would exceed it (the other cases are unchanged), so each level
+//! pairs most nodes with their nearest like-mapped neighbour and the tree gets about log₂ n
+//! levels. `None` is the thesis's rule exactly. With a cap of 3 the 64 classes of an 8 x 8 grid
+//! get 4 levels and 98 branches (the thesis: 112), a cap of 2 gives 126. The first pairs are
+//! mostly the silhouette's real ambiguities rather than torus neighbours: the same view half a
+//! cycle apart (the legs swapped, seen from the front or back), or θ and -θ half a cycle apart
+//! (mirror images).
 
 use crate::error::{Error, Result};
 
@@ -69,16 +87,51 @@ fn distance(a: &[f32], b: &[f32]) -> f32 {
     a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f32>().sqrt()
 }
 
+/// Options for [`build`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HierarchyOptions {
+    /// The largest M a pair may have to be merged (the thesis's optional outlier threshold).
+    pub threshold: Option<f32>,
+    /// The most nodes one cluster may gather at a level (see the module docs); at least 2.
+    pub max_branches: Option<usize>,
+}
+
+impl HierarchyOptions {
+    /// Algorithm 6 as the thesis states it: no threshold, no cap.
+    pub const THESIS: Self = Self { threshold: None, max_branches: None };
+}
+
+impl Default for HierarchyOptions {
+    /// No threshold, clusters of at most 3 nodes: on the rendered torus classes this gives a tree
+    /// of mostly binary nodes, like the thesis's MoBo hierarchy.
+    fn default() -> Self {
+        Self { threshold: None, max_branches: Some(3) }
+    }
+}
+
 /// Builds the hierarchy of `leaves` classes. `llr(classes)` gives L(C_n, C) for a set of classes
-/// (`None` if it has no data). `threshold` is the optional largest M a pair may have to be merged.
+/// (`None` if it has no data).
 ///
 /// # Errors
-/// [`Error::InvalidOption`] for no leaves, a class without a map, maps of different lengths or a
-/// threshold that is NaN or negative.
-pub fn build(leaves: usize, llr: impl Fn(&[usize]) -> Option<Vec<f32>>, threshold: Option<f32>) -> Result<Hierarchy> {
+/// [`Error::InvalidOption`] for no leaves, a class without a map, maps of different lengths, a
+/// threshold that is NaN or negative, or a cap below 2.
+pub fn build(
+    leaves: usize,
+    llr: impl Fn(&[usize]) -> Option<Vec<f32>>,
+    options: &HierarchyOptions,
+) -> Result<Hierarchy> {
+    let HierarchyOptions { threshold, max_branches } = *options;
     if leaves == 0 {
         return Err(Error::InvalidOption { name: "leaves", value: "0".into(), expected: "at least one class" });
     }
+    if max_branches.is_some_and(|k| k < 2) {
+        return Err(Error::InvalidOption {
+            name: "max_branches",
+            value: format!("{max_branches:?}"),
+            expected: "at least 2 branches a node",
+        });
+    }
+    let cap = max_branches.unwrap_or(usize::MAX);
     if threshold.is_some_and(|t| t.is_nan() || t < 0.0) {
         return Err(Error::InvalidOption {
             name: "threshold",
@@ -116,21 +169,32 @@ pub fn build(leaves: usize, llr: impl Fn(&[usize]) -> Option<Vec<f32>>, threshol
         pairs.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
         // cluster[i]: the cluster id of current node i; clusters merge by relabelling.
         let mut cluster: Vec<Option<usize>> = vec![None; current.len()];
-        let mut next_id = 0;
+        let mut size: Vec<usize> = Vec::new();
         for &(m, i, j) in &pairs {
             if cluster.iter().all(Option::is_some) || threshold.is_some_and(|t| m > t) {
                 break;
             }
             match (cluster[i], cluster[j]) {
                 (None, None) => {
-                    cluster[i] = Some(next_id);
-                    cluster[j] = Some(next_id);
-                    next_id += 1;
+                    cluster[i] = Some(size.len());
+                    cluster[j] = Some(size.len());
+                    size.push(2);
                 }
                 (Some(a), Some(b)) if a == b => {}
-                (Some(a), None) => cluster[j] = Some(a),
-                (None, Some(b)) => cluster[i] = Some(b),
-                (Some(a), Some(b)) => cluster.iter_mut().filter(|c| **c == Some(b)).for_each(|c| *c = Some(a)),
+                (Some(a), None) if size[a] < cap => {
+                    cluster[j] = Some(a);
+                    size[a] += 1;
+                }
+                (None, Some(b)) if size[b] < cap => {
+                    cluster[i] = Some(b);
+                    size[b] += 1;
+                }
+                (Some(a), Some(b)) if size[a] + size[b] <= cap => {
+                    cluster.iter_mut().filter(|c| **c == Some(b)).for_each(|c| *c = Some(a));
+                    size[a] += size[b];
+                    size[b] = 0;
+                }
+                _ => {}
             }
         }
         // Group the clustered nodes; unclustered ones carry over alone.
@@ -187,7 +251,7 @@ mod tests {
     fn two_pairs_of_alike_classes_make_two_branches_under_the_root() {
         // Classes 0 and 2 are alike (bumps at 20 and 23), so are 1 and 3 (70 and 72).
         let at = [20.0, 70.0, 23.0, 72.0];
-        let h = build(4, maps(&at), None).unwrap();
+        let h = build(4, maps(&at), &HierarchyOptions::THESIS).unwrap();
         let root = &h.nodes[h.root()];
         assert_eq!(root.classes, vec![0, 1, 2, 3]);
         assert_eq!(root.children.len(), 2);
@@ -204,7 +268,7 @@ mod tests {
     fn a_chain_of_pairs_merges_clusters_and_nodes_may_have_many_branches() {
         // Five evenly spaced classes: the closest pairs link them all into one cluster at level 1.
         let at = [10.0, 13.0, 16.0, 19.0, 22.0];
-        let h = build(5, maps(&at), None).unwrap();
+        let h = build(5, maps(&at), &HierarchyOptions::THESIS).unwrap();
         assert_eq!(h.levels, 1);
         assert_eq!(h.nodes[h.root()].children.len(), 5);
     }
@@ -213,8 +277,8 @@ mod tests {
     fn a_threshold_keeps_an_outlier_apart_until_the_root() {
         // 0, 1 and 2 are close; 3 is far from everything.
         let at = [20.0, 22.0, 24.0, 90.0];
-        let close = build(4, maps(&at), None).unwrap();
-        let with = build(4, maps(&at), Some(2.0)).unwrap();
+        let close = build(4, maps(&at), &HierarchyOptions::THESIS).unwrap();
+        let with = build(4, maps(&at), &HierarchyOptions { threshold: Some(2.0), max_branches: None }).unwrap();
         // Without a threshold the outlier is forced into the first level's one cluster.
         assert_eq!((close.levels, close.nodes[close.root()].children.len()), (1, 4));
         // With one, the three close classes form a node and the outlier reaches the root on its own.
@@ -222,14 +286,36 @@ mod tests {
         assert_eq!(root.children.len(), 2, "{with:?}");
         assert!(root.children.contains(&3));
         assert!(root.children.iter().any(|&c| with.nodes[c].classes == vec![0, 1, 2]));
-        assert!(build(0, maps(&at), None).is_err());
-        assert!(build(4, maps(&at), Some(f32::NAN)).is_err());
-        assert!(build(4, |_: &[usize]| None, None).is_err());
+        assert!(build(0, maps(&at), &HierarchyOptions::THESIS).is_err());
+        assert!(build(4, maps(&at), &HierarchyOptions { threshold: Some(f32::NAN), max_branches: None }).is_err());
+        assert!(build(4, |_: &[usize]| None, &HierarchyOptions::THESIS).is_err());
+    }
+
+    #[test]
+    fn a_cap_stops_the_chain_and_builds_a_deeper_tree() {
+        // Eight evenly spaced classes chain into one node without a cap; with clusters of at most
+        // two the tree is binary: 8 -> 4 -> 2 -> 1, 14 branches, each node two children of
+        // neighbouring classes.
+        let at: Vec<f32> = (0..8).map(|k| 10.0 + 3.0 * k as f32).collect();
+        let chained = build(8, maps(&at), &HierarchyOptions::THESIS).unwrap();
+        assert_eq!((chained.levels, chained.nodes[chained.root()].children.len()), (1, 8));
+        let binary = build(8, maps(&at), &HierarchyOptions { threshold: None, max_branches: Some(2) }).unwrap();
+        assert_eq!(binary.levels, 3, "{binary:?}");
+        assert_eq!(binary.branches().len(), 14);
+        for n in &binary.nodes[8..] {
+            assert_eq!(n.children.len(), 2);
+            let (lo, hi) = (n.classes[0], *n.classes.last().unwrap());
+            assert_eq!(hi - lo + 1, n.classes.len(), "a node of non-adjacent classes: {n:?}");
+        }
+        for c in 0..8 {
+            assert_eq!(binary.path(c).len(), 3);
+        }
+        assert!(build(8, maps(&at), &HierarchyOptions { threshold: None, max_branches: Some(1) }).is_err());
     }
 
     #[test]
     fn one_class_is_its_own_root() {
-        let h = build(1, maps(&[5.0]), None).unwrap();
+        let h = build(1, maps(&[5.0]), &HierarchyOptions::default()).unwrap();
         assert_eq!((h.nodes.len(), h.levels, h.root()), (1, 0, 0));
         assert!(h.branches().is_empty() && h.path(0).is_empty());
     }

@@ -15,6 +15,7 @@
 
 use crate::error::{Error, Result};
 use crate::train::dataset::{Entry, TrainingSet, CROP_BYTES};
+use crate::train::rejectors::LabelledCrops;
 use crate::window::{WINDOW_HEIGHT_PX as H, WINDOW_WIDTH_PX as W};
 
 /// The most orientation channels (more than the HOG bins would be pointless).
@@ -115,6 +116,28 @@ impl ClassEdges {
             };
             set.pixels(e, &mut pixels);
             add_edge_map(&pixels, channels, sum)?;
+            *count += 1;
+        }
+        Ok(Self { channels, sums, counts })
+    }
+
+    /// Accumulates the edge maps of labelled crops over `classes` classes.
+    ///
+    /// # Errors
+    /// [`Error::InvalidOption`] for a bad channel count or a class index out of range.
+    pub fn from_crops(crops: &LabelledCrops, classes: usize, channels: usize) -> Result<Self> {
+        check_channels(channels)?;
+        let mut sums = vec![vec![0.0f32; channels * CROP_BYTES]; classes];
+        let mut counts = vec![0usize; classes];
+        for (i, &c) in crops.classes.iter().enumerate() {
+            let (Some(sum), Some(count)) = (sums.get_mut(c), counts.get_mut(c)) else {
+                return Err(Error::InvalidOption {
+                    name: "class",
+                    value: c.to_string(),
+                    expected: "a class index below the number of classes",
+                });
+            };
+            add_edge_map(crops.crop(i), channels, sum)?;
             *count += 1;
         }
         Ok(Self { channels, sums, counts })

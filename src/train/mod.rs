@@ -27,6 +27,7 @@
 //! - [`rng`]: the seeded generator every random choice draws from.
 
 pub mod body;
+pub mod cascades;
 pub mod classes;
 pub mod composite;
 pub mod crops;
@@ -39,7 +40,8 @@ pub mod llr;
 pub mod mocap;
 pub mod negatives;
 pub mod pose_fit;
+pub mod rejectors;
 pub mod render;
-pub mod rng;
+pub use crate::rng;
 pub mod sheets;
 pub mod svm;

@@ -1,6 +1,6 @@
-//! A small seeded pseudo-random generator for training-data synthesis: every random choice (body
-//! shapes, clothes, viewpoints, lights) draws from one of these, passed in by the caller, so a seed
-//! reproduces a data set bit for bit on every platform.
+//! A small seeded pseudo-random generator: every random choice (training data synthesis, rejector
+//! sampling, the cascades drawn at run time) draws from one of these, passed in by the caller, so a
+//! seed reproduces a result bit for bit on every platform, wasm included.
 //!
 //! The generator is PCG32 (O'Neill 2014, "PCG: a family of simple fast space-efficient statistically
 //! good algorithms for random number generation", the XSH-RR 64/32 variant): 64 bits of state, 32-bit

@@ -1,0 +1,239 @@
+//! `train cascades` and `eval classes`: the pose classifier of thesis ch. 6, trained on and measured
+//! against the crops of `train data` (rebuilt in memory from the same seed).
+
+use cascade_pose::cascade::Cascades;
+use cascade_pose::model::cascades as blob;
+use cascade_pose::train::cascades::{self, class_set, CascadeOptions, ClassSet, Group, SweepRow};
+use cascade_pose::train::classes::TorusGrid;
+use cascade_pose::train::dataset::{self, DataOptions, DataSources, TrainingSet};
+use cascade_pose::train::datasets::Split;
+use cascade_pose::train::hierarchy::HierarchyOptions;
+use std::path::PathBuf;
+use std::time::Instant;
+
+fn number(flag: &str, v: Option<&String>) -> Result<usize, String> {
+    v.ok_or_else(|| format!("{flag} needs a value"))?
+        .parse()
+        .map_err(|_| format!("{flag} needs a non-negative integer"))
+}
+
+fn list(flag: &str, v: Option<&String>) -> Result<Vec<usize>, String> {
+    v.ok_or_else(|| format!("{flag} needs a value"))?
+        .split(',')
+        .map(|x| x.trim().parse().map_err(|_| format!("{flag} needs a comma-separated list of integers")))
+        .collect()
+}
+
+/// Where the crops come from: the data folder and the options of `train data`.
+struct DataArgs {
+    root: PathBuf,
+    options: DataOptions,
+}
+
+impl DataArgs {
+    fn new() -> Self {
+        Self {
+            root: PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data")),
+            options: DataOptions::default(),
+        }
+    }
+
+    /// Takes a data flag; false if `flag` is not one.
+    fn take(&mut self, flag: &str, it: &mut std::slice::Iter<'_, String>) -> Result<bool, String> {
+        match flag {
+            "--data" => self.root = PathBuf::from(it.next().ok_or("--data needs a folder")?),
+            "--data-seed" => self.options.seed = number(flag, it.next())? as u64,
+            "--renders-per-class" => self.options.renders_per_class = number(flag, it.next())?,
+            _ => return Ok(false),
+        }
+        Ok(true)
+    }
+
+    fn build(&self) -> Result<TrainingSet, String> {
+        let t = Instant::now();
+        let (sources, notes) = DataSources::load(&self.root).map_err(|e| e.to_string())?;
+        for n in &notes {
+            eprintln!("note: {n}");
+        }
+        let set = dataset::build(&sources, &self.options, &crate::progress_bar()).map_err(|e| e.to_string())?;
+        let leaks = dataset::split_leaks(&set);
+        if !leaks.is_empty() {
+            return Err(format!("{} groups are in both splits, e.g. {:?}", leaks.len(), leaks[0]));
+        }
+        eprintln!("training set: {} entries in {:.1} s", set.entries.len(), t.elapsed().as_secs_f32());
+        Ok(set)
+    }
+}
+
+fn print_sweep(rows: &[SweepRow]) {
+    println!(
+        "{:<9} {:>5} {:>5} {:>6} {:>8} {:>8} {:>6} {:>8} {:>8} {:>9}",
+        "set", "n_h", "n_c", "crops", "exact %", "neigh %", "view %", "novote %", "joint px", "ms/crop"
+    );
+    for r in rows {
+        let m = &r.metrics;
+        println!(
+            "{:<9} {:>5} {:>5} {:>6} {:>8.1} {:>8.1} {:>6.1} {:>8.1} {:>8.2} {:>9.3}",
+            r.set,
+            r.keep,
+            r.cascades,
+            m.crops,
+            100.0 * m.exact,
+            100.0 * m.neighbour,
+            100.0 * m.view,
+            100.0 * m.no_vote,
+            m.joint_error_px,
+            r.ms_per_crop
+        );
+    }
+}
+
+fn test_sets(set: &TrainingSet, grid: &TorusGrid) -> Vec<(&'static str, ClassSet)> {
+    vec![
+        ("rendered", class_set(set, grid, Split::Test, Group::Rendered)),
+        ("real-tud", class_set(set, grid, Split::Test, Group::Real)),
+    ]
+}
+
+fn sweep(
+    model: &Cascades,
+    sets: &[(&'static str, ClassSet)],
+    keeps: &[usize],
+    counts: &[usize],
+    seed: u64,
+) -> Result<(), String> {
+    let named: Vec<(&str, &ClassSet)> =
+        sets.iter().filter(|(_, s)| !s.truth.is_empty()).map(|(n, s)| (*n, s)).collect();
+    let rows = cascades::sweep(model, &named, keeps, counts, seed).map_err(|e| e.to_string())?;
+    print_sweep(&rows);
+    Ok(())
+}
+
+pub fn train_cascades(args: &[String]) -> Result<(), String> {
+    let mut data = DataArgs::new();
+    let mut options = CascadeOptions::default();
+    let mut out: Option<PathBuf> = None;
+    let (mut views, mut phases) = (options.grid.views(), options.grid.phases());
+    let mut ship_keep = 100;
+    let mut it = args.iter();
+    while let Some(flag) = it.next() {
+        if data.take(flag, &mut it)? {
+            continue;
+        }
+        let r = &mut options.rejectors;
+        match flag.as_str() {
+            "--out" => out = Some(PathBuf::from(it.next().ok_or("--out needs a file")?)),
+            "--seed" => r.seed = number(flag, it.next())? as u64,
+            "--views" => views = number(flag, it.next())?,
+            "--phases" => phases = number(flag, it.next())?,
+            "--candidates" => r.candidates = number(flag, it.next())?,
+            "--keep" => r.keep = number(flag, it.next())?,
+            "--ship-keep" => ship_keep = number(flag, it.next())?,
+            "--per-class" => r.max_per_class = number(flag, it.next())?,
+            "--cascades" => options.cascades = number(flag, it.next())?,
+            "--threads" => r.threads = number(flag, it.next())?,
+            "--max-branches" => {
+                let k = number(flag, it.next())?;
+                options.hierarchy = HierarchyOptions { max_branches: (k > 0).then_some(k), ..options.hierarchy };
+            }
+            other => return Err(format!("unknown option `{other}`\n{}", crate::USAGE)),
+        }
+    }
+    let out = out.ok_or("train cascades needs --out FILE")?;
+    options.grid = TorusGrid::new(views, phases).map_err(|e| e.to_string())?;
+    let start = Instant::now();
+    let set = data.build()?;
+    let train = class_set(&set, &options.grid, Split::Train, Group::All);
+    let tests = test_sets(&set, &options.grid);
+    println!(
+        "classifier crops: {} train ({} classes), {} rendered test, {} real test",
+        train.truth.len(),
+        options.grid.len(),
+        tests[0].1.truth.len(),
+        tests[1].1.truth.len()
+    );
+    let progress = crate::progress_bar();
+    let trained = cascades::train(&train, &options, &progress).map_err(|e| e.to_string())?;
+    let h = &trained.hierarchy;
+    let inner = h.nodes.iter().filter(|n| !n.children.is_empty()).count();
+    println!(
+        "hierarchy: {} levels, {} branches, {} inner nodes, {} under the root ({:.1} s)",
+        h.levels,
+        h.branches().len(),
+        inner,
+        h.nodes[h.root()].children.len(),
+        trained.seconds.0
+    );
+    let best: Vec<f32> = trained.pools.iter().map(|p| p.rejectors[0].distance).collect();
+    let mean = |v: &[f32]| v.iter().sum::<f32>() / v.len().max(1) as f32;
+    let kept_mean: Vec<f32> =
+        trained.pools.iter().map(|p| mean(&p.rejectors.iter().map(|s| s.distance).collect::<Vec<_>>())).collect();
+    println!(
+        "rejectors: {} branches x {} candidates in {:.1} s; OOB ROC distance to (0,1): best per branch mean {:.3} (worst branch {:.3}), kept mean {:.3}",
+        trained.pools.len(),
+        options.rejectors.candidates,
+        trained.seconds.1,
+        mean(&best),
+        best.iter().fold(0.0f32, |m, &v| m.max(v)),
+        mean(&kept_mean)
+    );
+    let shipped = cascades::truncated(&trained.model, ship_keep, options.cascades, options.rejectors.seed ^ 0x5EED)
+        .map_err(|e| e.to_string())?;
+    let bytes = blob::to_bytes(&shipped).map_err(|e| e.to_string())?;
+    std::fs::write(&out, &bytes).map_err(|e| format!("{}: {e}", out.display()))?;
+    let loaded = blob::from_bytes(&bytes).map_err(|e| e.to_string())?;
+    println!(
+        "wrote {} ({} bytes, {} rejectors, {} cascades); total training {:.1} s",
+        out.display(),
+        bytes.len(),
+        loaded.rejector_count(),
+        loaded.ensemble().len(),
+        start.elapsed().as_secs_f32()
+    );
+    println!("held-out accuracy of the full model (f32 weights, pools of {}):", options.rejectors.keep);
+    let keeps: Vec<usize> = [10, 50, 100, 400].into_iter().filter(|&k| k <= options.rejectors.keep).collect();
+    sweep(&trained.model, &tests, &keeps, &[1, 10, 100, 1000], 7)?;
+    println!("held-out accuracy of the written blob (8-bit weights, its stored ensemble and pools):");
+    sweep(&loaded, &tests, &[ship_keep], &[1, 10, 100, options.cascades], 7)?;
+    Ok(())
+}
+
+pub fn eval_classes(args: &[String]) -> Result<(), String> {
+    let mut data = DataArgs::new();
+    let mut model: Option<PathBuf> = None;
+    let mut keeps = vec![10, 50, 100, 400];
+    let mut counts = vec![1, 10, 100, 1000];
+    let mut seed = 7u64;
+    let mut it = args.iter();
+    while let Some(flag) = it.next() {
+        if data.take(flag, &mut it)? {
+            continue;
+        }
+        match flag.as_str() {
+            "--model" => model = Some(PathBuf::from(it.next().ok_or("--model needs a file")?)),
+            "--keeps" => keeps = list(flag, it.next())?,
+            "--counts" => counts = list(flag, it.next())?,
+            "--seed" => seed = number(flag, it.next())? as u64,
+            other => return Err(format!("unknown option `{other}`\n{}", crate::USAGE)),
+        }
+    }
+    let path = model.ok_or("eval classes needs --model FILE")?;
+    let bytes = std::fs::read(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let model = blob::from_bytes(&bytes).map_err(|e| format!("{}: {e}", path.display()))?;
+    let grid = TorusGrid::new(model.grid().0, model.grid().1).map_err(|e| e.to_string())?;
+    let largest = model.pool_sizes().into_iter().max().unwrap_or(0);
+    println!(
+        "{}: {} classes ({}x{}), {} rejectors, pools of up to {largest}",
+        path.display(),
+        model.classes().len(),
+        grid.views(),
+        grid.phases(),
+        model.rejector_count()
+    );
+    if keeps.iter().any(|&k| k > largest) {
+        println!("note: n_h above {largest} uses the whole pool");
+    }
+    let set = data.build()?;
+    let tests = test_sets(&set, &grid);
+    sweep(&model, &tests, &keeps, &counts, seed)
+}

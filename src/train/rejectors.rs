@@ -1,0 +1,476 @@
+//! Rejector selection (thesis sect. 6.3.2, algorithm 7): for every branch b of every node n of the
+//! class tree, candidate HOG blocks are sampled where the branch's edges differ from the node's,
+//! a linear SVM is trained on each, and the blocks that best tell the branch's classes from their
+//! siblings' are kept, ranked.
+//!
+//! Per branch b (classes C_b) of node n (classes C_n):
+//!
+//! 1. the proposal is the LLR map L(C_b, C_n) floored as in [`LlrMap::proposal`] (eq. 6.7): `n_H`
+//!    block *centres* are drawn from it, each with a shape drawn uniformly from Ψ (eqs. 6.9-6.10;
+//!    18 shapes: widths 16/24/32, 2x2 or 3x3 cells, aspects 1:1, 1:2, 2:1), the block shifted
+//!    inside the window where it would stick out;
+//! 2. positives are the node's crops of C_b, negatives its crops of C_n \ C_b (at most
+//!    [`RejectorOptions::max_per_class`] crops of each class are used, drawn at random, so that the
+//!    big nodes near the root stay affordable);
+//! 3. one random split per branch puts 2/3 of them in the SVM's training set and 1/3 out of bag;
+//!    a linear SVM ([`crate::train::svm`], classes weighted to balance) is trained on the first and
+//!    scored on the second; the threshold is the out-of-bag ROC point nearest (FP 0, TP 1)
+//!    ([`roc_threshold`]) and that distance ranks the block;
+//! 4. the `n_h` = [`RejectorOptions::keep`] best are kept, best first. The weak classifier accepts
+//!    iff `w·h + b >= τ`, stored as `w·h >= τ - b` (the thesis's parity is the sign of the SVM's
+//!    labels: positives are always the branch's own classes here).
+//!
+//! The crops' integral histograms are computed once per node and shared by its branches;
+//! candidates are spread over the worker threads, each candidate with its own generator forked
+//! from the seed by (branch, candidate), so results do not depend on the thread count.
+
+use crate::cascade::Rejector;
+use crate::error::{Error, Result};
+use crate::gradient::{Binning, BinningOptions};
+use crate::hog::{BlockShape, IntegralHistogram};
+use crate::image::GrayImage;
+use crate::rng::Rng;
+use crate::train::dataset::CROP_BYTES;
+use crate::train::llr::{ClassEdges, LlrMap, DEFAULT_TAU};
+use crate::train::svm::{self, roc_threshold, SvmOptions};
+use crate::window::{WINDOW_HEIGHT_PX as H, WINDOW_WIDTH_PX as W};
+
+/// Aligned gray crops with their class, the training input of the rejectors.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct LabelledCrops {
+    /// `CROP_BYTES` per crop.
+    pub pixels: Vec<u8>,
+    /// The class of each crop.
+    pub classes: Vec<usize>,
+}
+
+impl LabelledCrops {
+    /// Number of crops.
+    pub fn len(&self) -> usize {
+        self.classes.len()
+    }
+
+    /// Whether there is no crop.
+    pub fn is_empty(&self) -> bool {
+        self.classes.is_empty()
+    }
+
+    /// The pixels of crop `i`.
+    pub fn crop(&self, i: usize) -> &[u8] {
+        &self.pixels[i * CROP_BYTES..][..CROP_BYTES]
+    }
+
+    /// Adds a crop.
+    pub fn push(&mut self, pixels: &[u8], class: usize) {
+        self.pixels.extend_from_slice(pixels);
+        self.classes.push(class);
+    }
+}
+
+/// Options of [`select`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct RejectorOptions {
+    /// Candidate blocks tried per branch, `n_H` (the thesis: 2,500).
+    pub candidates: usize,
+    /// Rejectors kept per branch, `n_h` (the thesis: up to 400).
+    pub keep: usize,
+    /// At most this many crops of each class take part at a node.
+    pub max_per_class: usize,
+    /// HOG orientation binning.
+    pub binning: BinningOptions,
+    /// The SVM (class weights are set per branch to balance its positives and negatives).
+    pub svm: SvmOptions,
+    /// τ of eq. 6.3 for the proposal maps.
+    pub tau: f32,
+    /// The floor ε added to the proposal (a fraction of its largest value).
+    pub proposal_floor: f32,
+    /// Seed of every random choice.
+    pub seed: u64,
+    /// Worker threads.
+    pub threads: usize,
+}
+
+impl Default for RejectorOptions {
+    /// 2,500 candidates and 400 kept per branch as in the thesis, at most 120 crops a class per
+    /// node, 9 unsigned bins, `C` = 0.1 with the squared hinge, τ = 0.02, a 5 % proposal floor,
+    /// two threads.
+    fn default() -> Self {
+        Self {
+            candidates: 2500,
+            keep: 400,
+            max_per_class: 120,
+            binning: BinningOptions::default(),
+            svm: SvmOptions { c: 0.1, ..SvmOptions::default() },
+            tau: DEFAULT_TAU,
+            proposal_floor: 0.05,
+            seed: 1,
+            threads: 2,
+        }
+    }
+}
+
+/// A selected rejector with its out-of-bag quality.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scored {
+    /// The rejector.
+    pub rejector: Rejector,
+    /// Distance of its OOB ROC point to (0, 1): the ranking key.
+    pub distance: f32,
+    /// OOB false-positive rate at the cut.
+    pub fpr: f32,
+    /// OOB true-positive rate at the cut.
+    pub tpr: f32,
+}
+
+/// What one branch got.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BranchPool {
+    /// The tree node the branch leads to.
+    pub node: usize,
+    /// The kept rejectors, best first.
+    pub rejectors: Vec<Scored>,
+    /// Positive and negative crops used.
+    pub examples: (usize, usize),
+    /// Candidates that produced a usable rejector.
+    pub usable: usize,
+}
+
+/// The tree as (children of each node, classes under each node), root last; from
+/// [`crate::train::hierarchy::Hierarchy`].
+pub struct TreeView<'a> {
+    /// Children per node.
+    pub children: &'a [Vec<usize>],
+    /// Classes under each node.
+    pub classes: &'a [Vec<usize>],
+}
+
+/// Draws from a discrete distribution by its cumulative sums.
+fn draw(cdf: &[f32], rng: &mut Rng) -> usize {
+    let total = cdf.last().copied().unwrap_or(0.0);
+    let t = rng.next_f32() * total;
+    cdf.partition_point(|&c| c <= t).min(cdf.len().saturating_sub(1))
+}
+
+/// Selects the rejector pools of every branch of `tree`. `progress(done, total)` is called as
+/// branches finish.
+///
+/// # Errors
+/// [`Error::InvalidOption`] for bad options, crops of a class outside the tree or a branch without
+/// positives or negatives.
+pub fn select(
+    crops: &LabelledCrops,
+    tree: &TreeView<'_>,
+    options: &RejectorOptions,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<Vec<BranchPool>> {
+    let invalid =
+        |name: &'static str, value: String, expected: &'static str| Error::InvalidOption { name, value, expected };
+    if options.candidates == 0 || options.keep == 0 || options.max_per_class == 0 || options.threads == 0 {
+        return Err(invalid(
+            "candidates/keep/max_per_class/threads",
+            format!("{}/{}/{}/{}", options.candidates, options.keep, options.max_per_class, options.threads),
+            "all at least 1",
+        ));
+    }
+    if !(options.proposal_floor.is_finite() && options.proposal_floor > 0.0) {
+        return Err(invalid("proposal_floor", options.proposal_floor.to_string(), "a positive fraction"));
+    }
+    let binning = Binning::from_options(&options.binning)?;
+    let classes = tree.classes.iter().flatten().max().map_or(0, |m| m + 1);
+    if let Some(&c) = crops.classes.iter().find(|&&c| c >= classes) {
+        return Err(invalid("class", c.to_string(), "classes of the tree's leaves"));
+    }
+    let edges = ClassEdges::from_crops(crops, classes, 1)?;
+    let shapes: Vec<BlockShape> = BlockShape::thesis_space().collect();
+    let inner: Vec<usize> = (0..tree.children.len()).filter(|&n| !tree.children[n].is_empty()).collect();
+    let total: usize = inner.iter().map(|&n| tree.children[n].len()).sum();
+    let mut done = 0usize;
+    let mut out = Vec::with_capacity(total);
+    let mut rng = Rng::new(options.seed);
+    for &node in &inner {
+        // The node's crops: at most max_per_class of each of its classes.
+        let mut node_rng = rng.fork(node as u64);
+        let mut by_class: Vec<Vec<usize>> = vec![Vec::new(); classes];
+        for (i, &c) in crops.classes.iter().enumerate() {
+            if tree.classes[node].contains(&c) {
+                by_class[c].push(i);
+            }
+        }
+        let mut members: Vec<usize> = Vec::new();
+        for list in &mut by_class {
+            for k in 0..list.len() {
+                let j = k + node_rng.below((list.len() - k) as u32) as usize;
+                list.swap(k, j);
+            }
+            members.extend(list.iter().take(options.max_per_class));
+        }
+        members.sort_unstable();
+        let hists = integrals(crops, &members, &binning, options.threads);
+        let p_node = edges
+            .probability(&tree.classes[node], options.tau)
+            .ok_or_else(|| invalid("node", node.to_string(), "a node whose classes have crops"))?;
+        for &child in &tree.children[node] {
+            let pool = branch(
+                crops,
+                &members,
+                &hists,
+                &tree.classes[child],
+                &edges,
+                &p_node,
+                &shapes,
+                options,
+                node_rng.fork(child as u64),
+            )
+            .map_err(|e| match e {
+                Error::InvalidOption { name: "labels", value, .. } => invalid(
+                    "branch",
+                    format!("node {node} -> {child}: {value}"),
+                    "branches with both positive and negative crops",
+                ),
+                e => e,
+            })?;
+            out.push(BranchPool { node: child, ..pool });
+            done += 1;
+            progress(done, total);
+        }
+    }
+    Ok(out)
+}
+
+/// The integral histograms of `members`, computed on `threads` threads.
+fn integrals(crops: &LabelledCrops, members: &[usize], binning: &Binning, threads: usize) -> Vec<IntegralHistogram> {
+    let chunk = members.len().div_ceil(threads).max(1);
+    std::thread::scope(|s| {
+        let handles: Vec<_> = members
+            .chunks(chunk)
+            .map(|part| {
+                s.spawn(move || {
+                    part.iter()
+                        .map(|&i| {
+                            let mut h = IntegralHistogram::new(*binning);
+                            // A crop is always 96x160.
+                            if let Ok(img) = GrayImage::from_vec(W, H, crops.crop(i).to_vec()) {
+                                h.compute(&img);
+                            }
+                            h
+                        })
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        handles.into_iter().flat_map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p))).collect()
+    })
+}
+
+#[allow(clippy::too_many_arguments)]
+fn branch(
+    crops: &LabelledCrops,
+    members: &[usize],
+    hists: &[IntegralHistogram],
+    positive_classes: &[usize],
+    edges: &ClassEdges,
+    p_node: &[f32],
+    shapes: &[BlockShape],
+    options: &RejectorOptions,
+    mut rng: Rng,
+) -> Result<BranchPool> {
+    let labels: Vec<bool> = members.iter().map(|&i| positive_classes.contains(&crops.classes[i])).collect();
+    let positives = labels.iter().filter(|&&l| l).count();
+    let negatives = labels.len() - positives;
+    if positives == 0 || negatives == 0 {
+        return Err(Error::InvalidOption {
+            name: "labels",
+            value: format!("{positives} positive and {negatives} negative crops"),
+            expected: "both",
+        });
+    }
+    // The proposal of block centres.
+    let p_b = edges.probability(positive_classes, options.tau).ok_or_else(|| Error::InvalidOption {
+        name: "labels",
+        value: "no crops for the branch's classes".into(),
+        expected: "both",
+    })?;
+    let map = LlrMap::new(&p_b, p_node)?;
+    let max = map.value.iter().fold(0.0f32, |m, &v| m.max(v)).max(1e-6);
+    let mut acc = 0.0f32;
+    let cdf: Vec<f32> = map
+        .proposal(0.0)
+        .iter()
+        .map(|&v| {
+            acc += v + options.proposal_floor * max;
+            acc
+        })
+        .collect();
+    // One 2/3 - 1/3 split for every candidate of the branch, stratified by label.
+    let mut in_bag = vec![false; labels.len()];
+    for want in [true, false] {
+        let mut idx: Vec<usize> = (0..labels.len()).filter(|&i| labels[i] == want).collect();
+        for k in 0..idx.len() {
+            let j = k + rng.below((idx.len() - k) as u32) as usize;
+            idx.swap(k, j);
+        }
+        // At least one of each label on each side when there are two or more.
+        let bag = ((idx.len() * 2).div_ceil(3)).min(idx.len().saturating_sub(1)).max(1);
+        for &i in &idx[..bag] {
+            in_bag[i] = true;
+        }
+    }
+    let bag_labels: Vec<bool> = (0..labels.len()).filter(|&i| in_bag[i]).map(|i| labels[i]).collect();
+    let oob_labels: Vec<bool> = (0..labels.len()).filter(|&i| !in_bag[i]).map(|i| labels[i]).collect();
+    let bag_pos = bag_labels.iter().filter(|&&l| l).count().max(1);
+    let bag_neg = (bag_labels.len() - bag_pos).max(1);
+    let svm_options = SvmOptions {
+        positive_weight: options.svm.positive_weight * (bag_labels.len() as f32 / (2.0 * bag_pos as f32)),
+        negative_weight: options.svm.negative_weight * (bag_labels.len() as f32 / (2.0 * bag_neg as f32)),
+        ..options.svm.clone()
+    };
+    let bins = options.binning.bins;
+    // The candidates, drawn up front so that they do not depend on the threads.
+    let candidates: Vec<(usize, usize, BlockShape, Rng)> = (0..options.candidates)
+        .map(|k| {
+            let centre = draw(&cdf, &mut rng);
+            let shape = *rng.pick(shapes);
+            let (cx, cy) = (centre % W, centre / W);
+            let x = cx.saturating_sub(shape.width_px() / 2).min(W - shape.width_px());
+            let y = cy.saturating_sub(shape.height_px() / 2).min(H - shape.height_px());
+            (x, y, shape, rng.fork(k as u64))
+        })
+        .collect();
+    let chunk = candidates.len().div_ceil(options.threads).max(1);
+    let results: Vec<Option<Scored>> = std::thread::scope(|s| {
+        let handles: Vec<_> = candidates
+            .chunks(chunk)
+            .map(|part| {
+                let (bag_labels, oob_labels, in_bag, svm_options) = (&bag_labels, &oob_labels, &in_bag, &svm_options);
+                s.spawn(move || {
+                    let mut bag = Vec::new();
+                    let mut oob = Vec::new();
+                    let mut scores = Vec::new();
+                    part.iter()
+                        .map(|(x, y, shape, rng)| {
+                            let dims = shape.descriptor_len(bins);
+                            bag.clear();
+                            oob.clear();
+                            let mut h = vec![0.0f32; dims];
+                            for (k, hist) in hists.iter().enumerate() {
+                                hist.block(*x, *y, shape, &mut h).ok()?;
+                                if in_bag[k] {
+                                    bag.extend_from_slice(&h);
+                                } else {
+                                    oob.extend_from_slice(&h);
+                                }
+                            }
+                            let (model, _) = svm::train(&bag, dims, bag_labels, svm_options, &mut rng.clone()).ok()?;
+                            scores.clear();
+                            scores.extend(oob.chunks_exact(dims).map(|v| model.decision(v)));
+                            let (tau, fpr, tpr) = roc_threshold(&scores, oob_labels);
+                            let cut = tau - model.bias;
+                            if !cut.is_finite() {
+                                return None;
+                            }
+                            Some(Scored {
+                                rejector: Rejector { x: *x, y: *y, shape: *shape, weights: model.weights, cut },
+                                distance: (fpr * fpr + (1.0 - tpr) * (1.0 - tpr)).sqrt(),
+                                fpr,
+                                tpr,
+                            })
+                        })
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        handles.into_iter().flat_map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p))).collect()
+    });
+    let mut scored: Vec<Scored> = results.into_iter().flatten().collect();
+    let usable = scored.len();
+    // Stable: ties keep the drawing order, so the ranking is reproducible.
+    scored.sort_by(|a, b| a.distance.total_cmp(&b.distance));
+    scored.truncate(options.keep);
+    if scored.is_empty() {
+        return Err(Error::InvalidOption {
+            name: "branch",
+            value: format!("none of {} candidates gave a usable rejector", options.candidates),
+            expected: "separable classes",
+        });
+    }
+    Ok(BranchPool { node: 0, rejectors: scored, examples: (positives, negatives), usable })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Class 0: vertical stripes in a 16x32 patch at (20, 60); class 1: the same patch flat.
+    fn crops(n: usize, seed: u64) -> LabelledCrops {
+        let mut rng = Rng::new(seed);
+        let mut out = LabelledCrops::default();
+        for i in 0..2 * n {
+            let k = i % 2;
+            let mut px: Vec<u8> = (0..CROP_BYTES).map(|_| 110 + rng.below(20) as u8).collect();
+            if k == 0 {
+                for y in 60..92 {
+                    for x in 20..36 {
+                        px[y * W + x] = if (x / 3) % 2 == 0 { 230 } else { 20 };
+                    }
+                }
+            }
+            out.push(&px, k);
+        }
+        out
+    }
+
+    #[test]
+    fn a_separable_branch_gets_blocks_on_its_edges() {
+        let c = crops(40, 1);
+        let children = vec![vec![], vec![], vec![0, 1]];
+        let classes = vec![vec![0], vec![1], vec![0, 1]];
+        let options = RejectorOptions { candidates: 60, keep: 5, ..RejectorOptions::default() };
+        let pools = select(&c, &TreeView { children: &children, classes: &classes }, &options, &|_, _| {}).unwrap();
+        assert_eq!(pools.len(), 2);
+        assert_eq!(pools[0].examples, (40, 40));
+        for p in &pools {
+            let best = &p.rejectors[0];
+            assert_eq!((best.fpr, best.tpr, best.distance), (0.0, 1.0, 0.0), "branch {}", p.node);
+            // The block overlaps the striped patch.
+            let r = &best.rejector;
+            assert!(r.x < 36 && r.x + r.shape.width_px() > 20 && r.y < 92 && r.y + r.shape.height_px() > 60, "{r:?}");
+            assert_eq!(p.rejectors.len(), 5);
+        }
+        // Most candidates sit where the LLR map says the classes differ: near the patch.
+        let near = pools[0]
+            .rejectors
+            .iter()
+            .filter(|s| {
+                let r = &s.rejector;
+                r.x < 40 && r.x + r.shape.width_px() > 16 && r.y < 96 && r.y + r.shape.height_px() > 56
+            })
+            .count();
+        assert_eq!(near, 5);
+    }
+
+    #[test]
+    fn bad_options_and_one_sided_branches_are_errors() {
+        let c = crops(5, 2);
+        let children = vec![vec![], vec![], vec![0, 1]];
+        let classes = vec![vec![0], vec![1], vec![0, 1]];
+        let tree = TreeView { children: &children, classes: &classes };
+        for bad in [
+            RejectorOptions { candidates: 0, ..RejectorOptions::default() },
+            RejectorOptions { keep: 0, ..RejectorOptions::default() },
+            RejectorOptions { proposal_floor: f32::NAN, ..RejectorOptions::default() },
+        ] {
+            assert!(matches!(select(&c, &tree, &bad, &|_, _| {}), Err(Error::InvalidOption { .. })));
+        }
+        // Only class 0 crops: the branches have no negatives (or no positives).
+        let mut only = LabelledCrops::default();
+        for i in (0..c.len()).filter(|&i| c.classes[i] == 0) {
+            only.push(c.crop(i), 0);
+        }
+        let options = RejectorOptions { candidates: 5, keep: 2, ..RejectorOptions::default() };
+        assert!(select(&only, &tree, &options, &|_, _| {}).is_err());
+        // A crop of a class the tree does not have.
+        let mut stray = c.clone();
+        stray.push(c.crop(0), 7);
+        assert!(select(&stray, &tree, &options, &|_, _| {}).is_err());
+    }
+}
