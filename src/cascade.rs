@@ -559,19 +559,7 @@ impl Cascades {
     /// The vote-weighted mean of the classes' mean 2D poses (thesis sect. 7.3), in window pixels;
     /// `None` when no class has a vote.
     pub fn mean_pose_2d(&self, votes: &[u32]) -> Option<Pose2d> {
-        let total: u64 = votes.iter().map(|&v| u64::from(v)).sum();
-        if total == 0 {
-            return None;
-        }
-        let mut out = [[0.0f32; 2]; JOINT_COUNT];
-        for (c, &v) in self.classes.iter().zip(votes) {
-            let w = v as f32 / total as f32;
-            for (o, p) in out.iter_mut().zip(&c.pose_2d) {
-                o[0] += w * p[0];
-                o[1] += w * p[1];
-            }
-        }
-        Some(out)
+        mean_pose_2d(&self.classes, votes)
     }
 
     /// The vote-weighted mean of the classes' mean 3D poses; `None` when no class has a vote.
@@ -591,6 +579,23 @@ impl Cascades {
         }
         Some(out)
     }
+}
+
+/// The vote-weighted mean of `classes`' mean 2D poses; `None` when no class has a vote.
+pub fn mean_pose_2d(classes: &[ClassInfo], votes: &[u32]) -> Option<Pose2d> {
+    let total: u64 = votes.iter().map(|&v| u64::from(v)).sum();
+    if total == 0 {
+        return None;
+    }
+    let mut out = [[0.0f32; 2]; JOINT_COUNT];
+    for (c, &v) in classes.iter().zip(votes) {
+        let w = v as f32 / total as f32;
+        for (o, p) in out.iter_mut().zip(&c.pose_2d) {
+            o[0] += w * p[0];
+            o[1] += w * p[1];
+        }
+    }
+    Some(out)
 }
 
 /// The class with the most votes (the lowest index among ties); `None` when no class has a vote.

@@ -29,10 +29,12 @@ pub(crate) const USAGE: &str = "usage:
       train the randomized hierarchical cascades (thesis ch. 6) on the rendered and TUD training crops,
       write the blob (pools cut to --ship-keep rejectors, 8-bit weights) and print the report and the
       held-out accuracy sweep (needs --features train)
-  cascade-pose eval classes --model FILE [--data DIR] [--data-seed N] [--renders-per-class K]
-                            [--keeps 10,50,100,400] [--counts 1,10,100,1000] [--seed N]
-      held-out accuracy of a cascades blob on rendered and real (TUD) test crops, per n_h and n_c
-      (needs --features train)
+  cascade-pose eval classes (--model FILE | --train) [--baselines] [--trees N] [--data DIR]
+                            [--data-seed N] [--renders-per-class K] [--keeps 10,50,100,400]
+                            [--counts 1,10,100,1000] [--seed N]
+      held-out accuracy of a cascades blob (or of cascades trained in this run, timed) on rendered and
+      real (TUD) test crops, per n_h and n_c; with --baselines, next to one-vs-all SVMs, a random
+      forest and PSH trained in the same run on the same crops (needs --features train)
   cascade-pose version";
 
 fn main() -> ExitCode {

@@ -383,7 +383,7 @@ pub fn sweep(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     /// A synthetic crop of class `k` of 4: a bright 24x24 square at the top (classes 0, 1) or at

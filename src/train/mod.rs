@@ -24,8 +24,13 @@
 //! - [`svm`]: linear SVMs by dual coordinate descent (the cascades' rejectors, sect. 6.3.2) and the
 //!   ROC threshold nearest (FP 0, TP 1).
 //! - [`domain_gap`]: how well a linear HOG classifier tells rendered people from real ones.
-//! - [`rng`]: the seeded generator every random choice draws from.
+//! - [`rejectors`]: rejector selection per branch (algorithm 7, sect. 6.3.2).
+//! - [`cascades`]: training the ensemble of randomized cascades and measuring a model (sect. 6.3-6.5).
+//! - [`baselines`], [`forest`], [`psh`]: the thesis's baselines (one-vs-all SVMs, random forest,
+//!   parameter-sensitive hashing) on dense HOG grids, in the same harness (sect. 6.5).
+//! - [`rng`]: the seeded generator every random choice draws from (now in the core, re-exported).
 
+pub mod baselines;
 pub mod body;
 pub mod cascades;
 pub mod classes;
@@ -34,14 +39,17 @@ pub mod crops;
 pub mod dataset;
 pub mod datasets;
 pub mod domain_gap;
+pub mod forest;
 pub mod gait;
 pub mod hierarchy;
 pub mod llr;
 pub mod mocap;
 pub mod negatives;
 pub mod pose_fit;
+pub mod psh;
 pub mod rejectors;
 pub mod render;
-pub use crate::rng;
 pub mod sheets;
 pub mod svm;
+
+pub use crate::rng;

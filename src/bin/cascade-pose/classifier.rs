@@ -201,6 +201,9 @@ pub fn train_cascades(args: &[String]) -> Result<(), String> {
 pub fn eval_classes(args: &[String]) -> Result<(), String> {
     let mut data = DataArgs::new();
     let mut model: Option<PathBuf> = None;
+    let mut retrain = false;
+    let mut baselines = false;
+    let mut trees = 1000usize;
     let mut keeps = vec![10, 50, 100, 400];
     let mut counts = vec![1, 10, 100, 1000];
     let mut seed = 7u64;
@@ -214,17 +217,35 @@ pub fn eval_classes(args: &[String]) -> Result<(), String> {
             "--keeps" => keeps = list(flag, it.next())?,
             "--counts" => counts = list(flag, it.next())?,
             "--seed" => seed = number(flag, it.next())? as u64,
+            "--train" => retrain = true,
+            "--baselines" => baselines = true,
+            "--trees" => trees = number(flag, it.next())?,
             other => return Err(format!("unknown option `{other}`\n{}", crate::USAGE)),
         }
     }
-    let path = model.ok_or("eval classes needs --model FILE")?;
-    let bytes = std::fs::read(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let model = blob::from_bytes(&bytes).map_err(|e| format!("{}: {e}", path.display()))?;
+    let set = data.build()?;
+    let (path, model, cascade_seconds) = match (model, retrain) {
+        (Some(path), false) => {
+            let bytes = std::fs::read(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+            let model = blob::from_bytes(&bytes).map_err(|e| format!("{}: {e}", path.display()))?;
+            (path.display().to_string(), model, None)
+        }
+        (None, true) => {
+            let options = CascadeOptions::default();
+            let train = class_set(&set, &options.grid, Split::Train, Group::All);
+            let t = Instant::now();
+            let trained = cascades::train(&train, &options, &crate::progress_bar()).map_err(|e| e.to_string())?;
+            let s = t.elapsed().as_secs_f32();
+            println!("cascades trained in this run in {s:.1} s (default options, f32 weights)");
+            ("cascades trained in this run".to_string(), trained.model, Some(s))
+        }
+        _ => return Err("eval classes needs either --model FILE or --train".into()),
+    };
     let grid = TorusGrid::new(model.grid().0, model.grid().1).map_err(|e| e.to_string())?;
     let largest = model.pool_sizes().into_iter().max().unwrap_or(0);
     println!(
         "{}: {} classes ({}x{}), {} rejectors, pools of up to {largest}",
-        path.display(),
+        path,
         model.classes().len(),
         grid.views(),
         grid.phases(),
@@ -233,7 +254,57 @@ pub fn eval_classes(args: &[String]) -> Result<(), String> {
     if keeps.iter().any(|&k| k > largest) {
         println!("note: n_h above {largest} uses the whole pool");
     }
-    let set = data.build()?;
     let tests = test_sets(&set, &grid);
-    sweep(&model, &tests, &keeps, &counts, seed)
+    sweep(&model, &tests, &keeps, &counts, seed)?;
+    if baselines {
+        use cascade_pose::train::baselines::{self, BaselineOptions};
+        use cascade_pose::train::forest::ForestOptions;
+        let train = class_set(&set, &grid, Split::Train, Group::All);
+        let options = BaselineOptions {
+            forest: ForestOptions { trees, ..ForestOptions::default() },
+            ..BaselineOptions::default()
+        };
+        let named: Vec<(&str, &ClassSet)> =
+            tests.iter().filter(|(_, s)| !s.truth.is_empty()).map(|(n, s)| (*n, s)).collect();
+        let infos = model.classes().to_vec();
+        let results = baselines::run(&train, &named, &grid, model.binning(), &infos, &options, &|m| eprintln!("{m}"))
+            .map_err(|e| e.to_string())?;
+        let most = counts.iter().copied().max().unwrap_or(1);
+        let cascade_rows = cascades::sweep(&model, &named, &[largest], &[most], seed).map_err(|e| e.to_string())?;
+        println!("baselines on dense HOG grids 4x4 + 5x5 + 7x12 (4,500 features), same crops:");
+        println!(
+            "{:<22} {:>9} {:<9} {:>8} {:>8} {:>6} {:>8}",
+            "classifier", "train s", "set", "exact %", "neigh %", "view %", "joint px"
+        );
+        let cascade_name = format!("cascades n_h {largest} n_c {most}");
+        let cascade_time = cascade_seconds.map_or("-".to_string(), |s| format!("{s:.1}"));
+        for r in &cascade_rows {
+            let m = &r.metrics;
+            println!(
+                "{:<22} {:>9} {:<9} {:>8.1} {:>8.1} {:>6.1} {:>8.2}",
+                cascade_name,
+                cascade_time,
+                r.set,
+                100.0 * m.exact,
+                100.0 * m.neighbour,
+                100.0 * m.view,
+                m.joint_error_px
+            );
+        }
+        for b in &results {
+            for (set, m) in &b.metrics {
+                println!(
+                    "{:<22} {:>9.1} {:<9} {:>8.1} {:>8.1} {:>6.1} {:>8.2}",
+                    b.name,
+                    b.train_seconds,
+                    set,
+                    100.0 * m.exact,
+                    100.0 * m.neighbour,
+                    100.0 * m.view,
+                    m.joint_error_px
+                );
+            }
+        }
+    }
+    Ok(())
 }
