@@ -424,7 +424,7 @@ impl Cascades {
         count: usize,
         scratch: &'s mut Scratch,
     ) -> Result<&'s [u32]> {
-        self.run(hist, x, y, Choice::Stored(&self.ensemble, count), scratch)
+        self.run(hist, x, y, Choice::Stored(&self.ensemble, count), None, scratch)
     }
 
     /// As [`Cascades::classify`] with cascades of another ensemble (one made for this model).
@@ -445,7 +445,31 @@ impl Cascades {
                 reason: format!("an ensemble of {} nodes for a tree of {}", ensemble.nodes, self.pools.len()),
             });
         }
-        self.run(hist, x, y, Choice::Stored(ensemble, count), scratch)
+        self.run(hist, x, y, Choice::Stored(ensemble, count), None, scratch)
+    }
+
+    /// Adds the votes of cascades `from..to` of `ensemble` to those of the previous call on the
+    /// same window and ensemble (the memo of rejector decisions carries over): classify with a few
+    /// cascades, look at the votes, then continue with more (the adaptive cascade filtering of
+    /// thesis eq. 7.4). The caller keeps the window and ensemble the same; with another window the
+    /// memo would be stale.
+    ///
+    /// # Errors
+    /// As [`Cascades::classify_with`].
+    pub fn classify_more<'s>(
+        &self,
+        ensemble: &Ensemble,
+        hist: &IntegralHistogram,
+        (x, y): (usize, usize),
+        cascades: std::ops::Range<usize>,
+        scratch: &'s mut Scratch,
+    ) -> Result<&'s [u32]> {
+        if ensemble.nodes != self.pools.len() {
+            return Err(Error::Malformed {
+                reason: format!("an ensemble of {} nodes for a tree of {}", ensemble.nodes, self.pools.len()),
+            });
+        }
+        self.run(hist, x, y, Choice::Stored(ensemble, cascades.end), Some(cascades.start), scratch)
     }
 
     /// Votes of `count` cascades drawn on line from `rng` for the window at `(x, y)` (each Φ entry
@@ -463,15 +487,18 @@ impl Cascades {
         rng: &mut Rng,
         scratch: &'s mut Scratch,
     ) -> Result<&'s [u32]> {
-        self.run(hist, x, y, Choice::Drawn(rng, limit.max(1), count), scratch)
+        self.run(hist, x, y, Choice::Drawn(rng, limit.max(1), count), None, scratch)
     }
 
+    /// Runs cascades `0..count` afresh (votes and memo cleared), or with `more = Some(from)`
+    /// cascades `from..count` on top of the previous call's votes and memo.
     fn run<'s>(
         &self,
         hist: &IntegralHistogram,
         x: usize,
         y: usize,
         mut choice: Choice<'_>,
+        more: Option<usize>,
         scratch: &'s mut Scratch,
     ) -> Result<&'s [u32]> {
         if hist.binning() != &self.binning {
@@ -491,14 +518,18 @@ impl Cascades {
                 image_height: hist.height(),
             });
         }
+        let fresh = more.is_none() || scratch.votes.len() != self.classes.len() || scratch.generation == 0;
         self.prepare(scratch);
-        scratch.votes.fill(0);
-        scratch.evaluated = 0;
-        scratch.generation = scratch.generation.wrapping_add(1);
-        if scratch.generation == 0 {
-            scratch.memo_generation.fill(0);
-            scratch.generation = 1;
+        if fresh {
+            scratch.votes.fill(0);
+            scratch.evaluated = 0;
+            scratch.generation = scratch.generation.wrapping_add(1);
+            if scratch.generation == 0 {
+                scratch.memo_generation.fill(0);
+                scratch.generation = 1;
+            }
         }
+        let from = if fresh { 0 } else { more.unwrap_or(0) };
         let count = match &choice {
             Choice::Stored(e, count) => (*count).min(e.len()),
             Choice::Drawn(_, _, count) => *count,
@@ -509,7 +540,7 @@ impl Cascades {
             scratch.votes[0] = u32::try_from(count).unwrap_or(u32::MAX);
             return Ok(&scratch.votes);
         }
-        for k in 0..count {
+        for k in from..count {
             scratch.stack.clear();
             scratch.stack.push(root);
             while let Some(node) = scratch.stack.pop() {
@@ -749,6 +780,14 @@ pub(crate) mod tests {
         assert_eq!((e1.len(), e1.nodes()), (40, 5));
         assert_eq!(e1.truncated(3).len(), 3);
         assert_eq!(m.classify_with(&e1, &hist, 0, 0, 40, &mut s).unwrap()[0], 40);
+        // Continuing in steps adds up to the same votes as one call, with no rejector evaluated
+        // twice.
+        let whole = m.classify_with(&e1, &hist, 0, 0, 40, &mut s).unwrap().to_vec();
+        let evaluated = s.evaluated;
+        m.classify_with(&e1, &hist, 0, 0, 7, &mut s).unwrap();
+        m.classify_more(&e1, &hist, (0, 0), 7..25, &mut s).unwrap();
+        assert_eq!(m.classify_more(&e1, &hist, (0, 0), 25..40, &mut s).unwrap(), &whole[..]);
+        assert_eq!(s.evaluated, evaluated);
     }
 
     #[test]

@@ -100,3 +100,25 @@ fn the_core_computes_the_same_descriptor_in_the_browser_as_by_direct_summation()
         assert!((n - 1.0).abs() < 1e-3, "{shape:?}: |d| = {n}");
     }
 }
+
+#[path = "support/scene.rs"]
+mod scene;
+
+/// The shipped cascades give, in the browser, the same votes as natively (tests/model_cascades.rs
+/// checks the same golden file), and the model loads from bytes as a web page would fetch them.
+#[wasm_bindgen_test]
+fn the_shipped_cascades_vote_in_the_browser_as_natively() {
+    use cascade_pose::cascade::Scratch;
+    let m = cascade_pose::model::cascades::from_bytes(include_bytes!("../models/cascades-v1.bin")).unwrap();
+    let (w, h) = scene::SCENE;
+    let img = GrayImage::from_vec(w, h, scene::scene()).unwrap();
+    let mut hist = IntegralHistogram::new(*m.binning());
+    hist.compute(&img);
+    let mut scratch = Scratch::default();
+    let mut lines = Vec::new();
+    for &(x, y) in &scene::WINDOWS {
+        let votes = m.classify(&hist, x, y, 300, &mut scratch).unwrap();
+        lines.push(votes.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(" "));
+    }
+    assert_eq!(lines.join("\n") + "\n", include_str!("golden/cascades-v1.votes"));
+}

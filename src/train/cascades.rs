@@ -450,6 +450,24 @@ pub(crate) mod tests {
     }
 
     #[test]
+    fn the_pictures_are_written() {
+        let train_set = set(10, 5);
+        let trained = train(&train_set, &options(), &|_, _, _| {}).unwrap();
+        let dir = std::env::temp_dir().join(format!("cascade-sheets-{}", std::process::id()));
+        let test = set(4, 6);
+        let paths =
+            crate::train::cascade_sheets::write(&dir, &train_set, &trained, &[("test", &test)], 0.02, 1).unwrap();
+        assert_eq!(paths.len(), 5);
+        let branches = image::open(&paths[0]).unwrap();
+        // Three inner nodes (root and two pairs), two branches each.
+        assert_eq!((branches.width(), branches.height()), (2 * 100, 3 * 164));
+        let csv = std::fs::read_to_string(&paths[4]).unwrap();
+        // A header and 13 counts for the one pool limit (10) the synthetic pools allow.
+        assert_eq!(csv.lines().count(), 1 + 13);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
     fn training_is_deterministic_and_does_not_depend_on_the_threads() {
         let train_set = set(12, 3);
         let mut one = options();

@@ -32,6 +32,7 @@
 
 pub mod baselines;
 pub mod body;
+pub mod cascade_sheets;
 pub mod cascades;
 pub mod classes;
 pub mod composite;

@@ -33,7 +33,7 @@ fn colour_of(a: Joint, b: Joint) -> Rgb<u8> {
 }
 
 /// Draws a line from `a` to `b` (pixels, offset by `origin`), clipped to the image.
-fn line(img: &mut RgbImage, origin: [i64; 2], a: [f32; 2], b: [f32; 2], colour: Rgb<u8>) {
+pub(crate) fn line(img: &mut RgbImage, origin: [i64; 2], a: [f32; 2], b: [f32; 2], colour: Rgb<u8>) {
     let steps = ((b[0] - a[0]).abs().max((b[1] - a[1]).abs()).ceil() as usize).max(1);
     for s in 0..=steps {
         let t = s as f32 / steps as f32;
@@ -64,7 +64,7 @@ pub fn draw_pose(img: &mut RgbImage, origin: [i64; 2], joints: &Pose2d, labelled
 }
 
 /// Copies a gray crop into `img` at `origin`.
-fn blit_gray(img: &mut RgbImage, origin: [u32; 2], gray: &[u8]) {
+pub(crate) fn blit_gray(img: &mut RgbImage, origin: [u32; 2], gray: &[u8]) {
     for y in 0..H {
         for x in 0..W {
             let v = gray[y * W + x];

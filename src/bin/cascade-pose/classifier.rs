@@ -3,6 +3,7 @@
 
 use cascade_pose::cascade::Cascades;
 use cascade_pose::model::cascades as blob;
+use cascade_pose::train::cascade_sheets;
 use cascade_pose::train::cascades::{self, class_set, CascadeOptions, ClassSet, Group, SweepRow};
 use cascade_pose::train::classes::TorusGrid;
 use cascade_pose::train::dataset::{self, DataOptions, DataSources, TrainingSet};
@@ -30,11 +31,16 @@ struct DataArgs {
     options: DataOptions,
 }
 
+/// Rendered people per class of the data set's 192 classes for the classifier: three times the
+/// `train data` default, about 210 training crops in each of the classifier's 64 classes (with
+/// 16, about 75; the held-out exact-class rate went from 30.7 % to 34.4 % in one run).
+pub const RENDERS_PER_CLASS: usize = 48;
+
 impl DataArgs {
     fn new() -> Self {
         Self {
             root: PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data")),
-            options: DataOptions::default(),
+            options: DataOptions { renders_per_class: RENDERS_PER_CLASS, ..DataOptions::default() },
         }
     }
 
@@ -115,6 +121,7 @@ pub fn train_cascades(args: &[String]) -> Result<(), String> {
     let mut out: Option<PathBuf> = None;
     let (mut views, mut phases) = (options.grid.views(), options.grid.phases());
     let mut ship_keep = 100;
+    let mut sheets: Option<PathBuf> = None;
     let mut it = args.iter();
     while let Some(flag) = it.next() {
         if data.take(flag, &mut it)? {
@@ -129,6 +136,7 @@ pub fn train_cascades(args: &[String]) -> Result<(), String> {
             "--candidates" => r.candidates = number(flag, it.next())?,
             "--keep" => r.keep = number(flag, it.next())?,
             "--ship-keep" => ship_keep = number(flag, it.next())?,
+            "--sheets" => sheets = Some(PathBuf::from(it.next().ok_or("--sheets needs a folder")?)),
             "--per-class" => r.max_per_class = number(flag, it.next())?,
             "--cascades" => options.cascades = number(flag, it.next())?,
             "--threads" => r.threads = number(flag, it.next())?,
@@ -195,6 +203,12 @@ pub fn train_cascades(args: &[String]) -> Result<(), String> {
     sweep(&trained.model, &tests, &keeps, &[1, 10, 100, 1000], 7)?;
     println!("held-out accuracy of the written blob (8-bit weights, its stored ensemble and pools):");
     sweep(&loaded, &tests, &[ship_keep], &[1, 10, 100, options.cascades], 7)?;
+    if let Some(dir) = sheets {
+        let named: Vec<(&str, &ClassSet)> = tests.iter().map(|(n, s)| (*n, s)).collect();
+        let paths = cascade_sheets::write(&dir, &train, &trained, &named, options.rejectors.tau, 7)
+            .map_err(|e| e.to_string())?;
+        println!("pictures: {}", paths.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", "));
+    }
     Ok(())
 }
 
