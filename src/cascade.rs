@@ -311,6 +311,15 @@ impl Cascades {
         Ok(Self { ensemble, ..model })
     }
 
+    fn same_tree(&self, ensemble: &Ensemble) -> Result<()> {
+        if ensemble.nodes != self.pools.len() {
+            return Err(Error::Malformed {
+                reason: format!("an ensemble of {} nodes for a tree of {}", ensemble.nodes, self.pools.len()),
+            });
+        }
+        Ok(())
+    }
+
     fn check_ensemble(&self, ensemble: &Ensemble) -> Result<()> {
         if ensemble.len() > MAX_CASCADES {
             return Err(Error::LimitExceeded {
@@ -319,11 +328,7 @@ impl Cascades {
                 limit: MAX_CASCADES as u64,
             });
         }
-        if ensemble.nodes != self.pools.len() {
-            return Err(Error::Malformed {
-                reason: format!("an ensemble of {} nodes for a tree of {}", ensemble.nodes, self.pools.len()),
-            });
-        }
+        self.same_tree(ensemble)?;
         for k in 0..ensemble.len() {
             for (b, &phi) in ensemble.phi[k * ensemble.nodes..][..ensemble.nodes].iter().enumerate() {
                 if usize::from(phi) >= self.pools[b].len().max(1) {
@@ -440,11 +445,7 @@ impl Cascades {
         count: usize,
         scratch: &'s mut Scratch,
     ) -> Result<&'s [u32]> {
-        if ensemble.nodes != self.pools.len() {
-            return Err(Error::Malformed {
-                reason: format!("an ensemble of {} nodes for a tree of {}", ensemble.nodes, self.pools.len()),
-            });
-        }
+        self.same_tree(ensemble)?;
         self.run(hist, x, y, Choice::Stored(ensemble, count), None, scratch)
     }
 
@@ -464,11 +465,7 @@ impl Cascades {
         cascades: std::ops::Range<usize>,
         scratch: &'s mut Scratch,
     ) -> Result<&'s [u32]> {
-        if ensemble.nodes != self.pools.len() {
-            return Err(Error::Malformed {
-                reason: format!("an ensemble of {} nodes for a tree of {}", ensemble.nodes, self.pools.len()),
-            });
-        }
+        self.same_tree(ensemble)?;
         self.run(hist, x, y, Choice::Stored(ensemble, cascades.end), Some(cascades.start), scratch)
     }
 
