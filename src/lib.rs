@@ -3,6 +3,7 @@
 #![warn(missing_docs)]
 
 pub mod cascade;
+pub mod detect;
 pub mod error;
 pub mod geometry;
 pub mod gradient;

@@ -20,7 +20,7 @@ use crate::train::dataset::{Source, TrainingSet, CROP_BYTES};
 use crate::train::datasets::{Dataset, Split};
 use crate::train::hierarchy::{self, Hierarchy, HierarchyOptions};
 use crate::train::llr::{ClassEdges, LlrMap};
-use crate::train::rejectors::{self, BranchPool, LabelledCrops, RejectorOptions, TreeView};
+use crate::train::rejectors::{self, BranchPool, LabelledCrops, RejectorOptions, TreeView, BACKGROUND};
 use crate::window::{WINDOW_HEIGHT_PX, WINDOW_WIDTH_PX};
 use std::time::Instant;
 
@@ -55,22 +55,25 @@ pub enum Group {
     Real,
     /// Both.
     All,
+    /// Background windows (INRIA negatives), with class [`BACKGROUND`].
+    Background,
 }
 
-/// The crops of `set` in `split` from `group` that have a torus point, with classes of `grid`.
+/// The crops of `set` in `split` from `group` that have a torus point, with classes of `grid`
+/// (or the background windows, for [`Group::Background`]).
 pub fn class_set(set: &TrainingSet, grid: &TorusGrid, split: Split, group: Group) -> ClassSet {
     let mut out = ClassSet::default();
     let mut pixels = vec![0u8; CROP_BYTES];
     for e in &set.entries {
-        let wanted = matches!(
-            (group, e.source),
-            (Group::Rendered | Group::All, Source::Rendered) | (Group::Real | Group::All, Source::Real(Dataset::Tud))
-        );
-        let Some((mu, theta)) = e.torus else { continue };
-        if !wanted || e.split != split {
+        if e.split != split {
             continue;
         }
-        let class = grid.class_of(mu, theta);
+        let class = match (group, e.source, e.torus) {
+            (Group::Background, Source::Negative, _) => BACKGROUND,
+            (Group::Rendered | Group::All, Source::Rendered, Some((mu, theta)))
+            | (Group::Real | Group::All, Source::Real(Dataset::Tud), Some((mu, theta))) => grid.class_of(mu, theta),
+            _ => continue,
+        };
         set.pixels(e, &mut pixels);
         out.crops.push(&pixels, class);
         out.truth.push(Truth { class, joints: e.joints, labelled: e.visibility.map(|v| v > 0) });
@@ -123,7 +126,7 @@ pub fn class_infos(train: &ClassSet, grid: &TorusGrid) -> Vec<ClassInfo> {
     let n = grid.len();
     let mut sum2 = vec![[[0.0f64; 3]; JOINT_COUNT]; n];
     let mut sum3 = vec![([[0.0f64; 3]; JOINT_COUNT], 0usize); n];
-    for (i, t) in train.truth.iter().enumerate() {
+    for (i, t) in train.truth.iter().enumerate().filter(|(_, t)| t.class != BACKGROUND) {
         for ((s, joint), &labelled) in sum2[t.class].iter_mut().zip(&t.joints).zip(&t.labelled) {
             if labelled {
                 s[0] += f64::from(joint[0]);
@@ -238,7 +241,8 @@ pub struct Metrics {
     pub neighbour: f32,
     /// Fraction whose most-voted class has the true viewpoint (view bin).
     pub view: f32,
-    /// Fraction with no vote at all.
+    /// Fraction with no vote at all (for background windows, the right answer: their `exact` is
+    /// this too).
     pub no_vote: f32,
     /// Mean over crops of the mean distance, in window pixels, from the vote-weighted mean pose to
     /// the labelled joints (body height 96 px); crops without votes are left out.
@@ -258,6 +262,14 @@ pub fn score(
     for (i, t) in set.truth.iter().enumerate() {
         let (votes, pose, evaluated) = predict(i);
         evaluations += evaluated;
+        if t.class == BACKGROUND {
+            // A background window is right when nothing votes.
+            if best_class(&votes).is_none() {
+                m.no_vote += 1.0;
+                m.exact += 1.0;
+            }
+            continue;
+        }
         match best_class(&votes) {
             Some(c) => {
                 m.exact += f32::from(c == t.class);
@@ -482,6 +494,50 @@ pub(crate) mod tests {
         let t = truncated(&a.model, 3, 20, 5).unwrap();
         assert!(t.pool_sizes().iter().all(|&n| n <= 3));
         assert_eq!(t.ensemble().len(), 20);
+    }
+
+    #[test]
+    fn background_windows_as_negatives_teach_the_cascades_to_reject_them() {
+        // Noise windows without a square: the pose-only cascades vote on them (every window reaches
+        // some class), the cascades trained with them as negatives mostly do not.
+        let noise = |n: usize, seed: u64| {
+            let mut rng = Rng::new(seed);
+            let mut out = ClassSet::default();
+            for _ in 0..n {
+                let px: Vec<u8> = (0..CROP_BYTES).map(|_| 100 + rng.below(30) as u8).collect();
+                out.crops.push(&px, BACKGROUND);
+                out.truth.push(Truth {
+                    class: BACKGROUND,
+                    joints: [[0.0; 2]; JOINT_COUNT],
+                    labelled: [false; JOINT_COUNT],
+                });
+                out.pose_3d.push(None);
+            }
+            out
+        };
+        let mut with = set(20, 7);
+        let bg = noise(60, 8);
+        for i in 0..bg.crops.len() {
+            with.crops.push(bg.crops.crop(i), BACKGROUND);
+            with.truth.push(bg.truth[i].clone());
+            with.pose_3d.push(None);
+        }
+        let grid = options().grid;
+        let (test_people, test_bg) = (set(6, 9), noise(24, 10));
+        let rate = |trained: &Trained, s: &ClassSet| {
+            let hists = integrals(s, trained.model.binning());
+            evaluate(&trained.model, trained.model.ensemble(), 50, s, &hists, &grid).unwrap()
+        };
+        let pose_only = train(&set(20, 7), &options(), &|_, _, _| {}).unwrap();
+        assert!(rate(&pose_only, &test_bg).no_vote < 0.5, "{:?}", rate(&pose_only, &test_bg));
+        let mut o = options();
+        o.rejectors.max_background = 60;
+        let detector = train(&with, &o, &|_, _, _| {}).unwrap();
+        let bg_metrics = rate(&detector, &test_bg);
+        assert!(bg_metrics.exact > 0.9 && bg_metrics.no_vote == bg_metrics.exact, "{bg_metrics:?}");
+        assert!(rate(&detector, &test_people).exact > 0.9, "{:?}", rate(&detector, &test_people));
+        // Background windows take no part in the class descriptions.
+        assert_eq!(detector.model.classes()[3].pose_2d[0], [3.0, 50.0]);
     }
 
     #[test]

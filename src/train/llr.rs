@@ -15,7 +15,7 @@
 
 use crate::error::{Error, Result};
 use crate::train::dataset::{Entry, TrainingSet, CROP_BYTES};
-use crate::train::rejectors::LabelledCrops;
+use crate::train::rejectors::{LabelledCrops, BACKGROUND};
 use crate::window::{WINDOW_HEIGHT_PX as H, WINDOW_WIDTH_PX as W};
 
 /// The most orientation channels (more than the HOG bins would be pointless).
@@ -121,7 +121,8 @@ impl ClassEdges {
         Ok(Self { channels, sums, counts })
     }
 
-    /// Accumulates the edge maps of labelled crops over `classes` classes.
+    /// Accumulates the edge maps of labelled crops over `classes` classes; background windows
+    /// ([`BACKGROUND`]) are left out.
     ///
     /// # Errors
     /// [`Error::InvalidOption`] for a bad channel count or a class index out of range.
@@ -129,7 +130,7 @@ impl ClassEdges {
         check_channels(channels)?;
         let mut sums = vec![vec![0.0f32; channels * CROP_BYTES]; classes];
         let mut counts = vec![0usize; classes];
-        for (i, &c) in crops.classes.iter().enumerate() {
+        for (i, &c) in crops.classes.iter().enumerate().filter(|(_, &c)| c != BACKGROUND) {
             let (Some(sum), Some(count)) = (sums.get_mut(c), counts.get_mut(c)) else {
                 return Err(Error::InvalidOption {
                     name: "class",

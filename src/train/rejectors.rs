@@ -35,7 +35,11 @@ use crate::train::llr::{ClassEdges, LlrMap, DEFAULT_TAU};
 use crate::train::svm::{self, roc_threshold, SvmOptions};
 use crate::window::{WINDOW_HEIGHT_PX as H, WINDOW_WIDTH_PX as W};
 
-/// Aligned gray crops with their class, the training input of the rejectors.
+/// The class of a background window among [`LabelledCrops`]: a negative at every branch.
+pub const BACKGROUND: usize = usize::MAX;
+
+/// Aligned gray crops with their class ([`BACKGROUND`] for a window without a person), the
+/// training input of the rejectors.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct LabelledCrops {
     /// `CROP_BYTES` per crop.
@@ -76,6 +80,10 @@ pub struct RejectorOptions {
     pub keep: usize,
     /// At most this many crops of each class take part at a node.
     pub max_per_class: usize,
+    /// At most this many [`BACKGROUND`] windows join every node's crops, as negatives of each of
+    /// its branches (thesis sect. 7.2: what lets the cascades reject windows without a person);
+    /// 0 leaves them out (the pose-only classifier of ch. 6).
+    pub max_background: usize,
     /// HOG orientation binning.
     pub binning: BinningOptions,
     /// The SVM (class weights are set per branch to balance its positives and negatives).
@@ -92,13 +100,14 @@ pub struct RejectorOptions {
 
 impl Default for RejectorOptions {
     /// 2,500 candidates and 400 kept per branch as in the thesis, at most 120 crops a class per
-    /// node, 9 unsigned bins, `C` = 0.1 with the squared hinge, τ = 0.02, a 5 % proposal floor,
+    /// node, no background windows, 9 unsigned bins, `C` = 0.1 with the squared hinge, τ = 0.02, a 5 % proposal floor,
     /// two threads.
     fn default() -> Self {
         Self {
             candidates: 2500,
             keep: 400,
             max_per_class: 120,
+            max_background: 0,
             binning: BinningOptions::default(),
             svm: SvmOptions { c: 0.1, ..SvmOptions::default() },
             tau: DEFAULT_TAU,
@@ -177,9 +186,10 @@ pub fn select(
     }
     let binning = Binning::from_options(&options.binning)?;
     let classes = tree.classes.iter().flatten().max().map_or(0, |m| m + 1);
-    if let Some(&c) = crops.classes.iter().find(|&&c| c >= classes) {
-        return Err(invalid("class", c.to_string(), "classes of the tree's leaves"));
+    if let Some(&c) = crops.classes.iter().find(|&&c| c >= classes && c != BACKGROUND) {
+        return Err(invalid("class", c.to_string(), "classes of the tree's leaves, or BACKGROUND"));
     }
+    let background: Vec<usize> = (0..crops.len()).filter(|&i| crops.classes[i] == BACKGROUND).collect();
     let edges = ClassEdges::from_crops(crops, classes, 1)?;
     let shapes: Vec<BlockShape> = BlockShape::thesis_space().collect();
     let inner: Vec<usize> = (0..tree.children.len()).filter(|&n| !tree.children[n].is_empty()).collect();
@@ -204,6 +214,14 @@ pub fn select(
             }
             members.extend(list.iter().take(options.max_per_class));
         }
+        // Background windows: a fresh random subset per node.
+        let mut pool = background.clone();
+        let take = options.max_background.min(pool.len());
+        for k in 0..take {
+            let j = k + node_rng.below((pool.len() - k) as u32) as usize;
+            pool.swap(k, j);
+        }
+        members.extend(&pool[..take]);
         members.sort_unstable();
         let hists = integrals(crops, &members, &binning, options.threads);
         let p_node = edges

@@ -94,10 +94,13 @@ fn print_sweep(rows: &[SweepRow]) {
     }
 }
 
+/// The held-out sets: rendered people, real TUD people, and background windows (scored as right
+/// when no class gets a vote).
 fn test_sets(set: &TrainingSet, grid: &TorusGrid) -> Vec<(&'static str, ClassSet)> {
     vec![
         ("rendered", class_set(set, grid, Split::Test, Group::Rendered)),
         ("real-tud", class_set(set, grid, Split::Test, Group::Real)),
+        ("backgrnd", class_set(set, grid, Split::Test, Group::Background)),
     ]
 }
 
@@ -138,6 +141,7 @@ pub fn train_cascades(args: &[String]) -> Result<(), String> {
             "--ship-keep" => ship_keep = number(flag, it.next())?,
             "--sheets" => sheets = Some(PathBuf::from(it.next().ok_or("--sheets needs a folder")?)),
             "--per-class" => r.max_per_class = number(flag, it.next())?,
+            "--background" => r.max_background = number(flag, it.next())?,
             "--cascades" => options.cascades = number(flag, it.next())?,
             "--threads" => r.threads = number(flag, it.next())?,
             "--max-branches" => {
@@ -151,14 +155,23 @@ pub fn train_cascades(args: &[String]) -> Result<(), String> {
     options.grid = TorusGrid::new(views, phases).map_err(|e| e.to_string())?;
     let start = Instant::now();
     let set = data.build()?;
-    let train = class_set(&set, &options.grid, Split::Train, Group::All);
+    let mut train = class_set(&set, &options.grid, Split::Train, Group::All);
+    if options.rejectors.max_background > 0 {
+        let background = class_set(&set, &options.grid, Split::Train, Group::Background);
+        for i in 0..background.crops.len() {
+            train.crops.push(background.crops.crop(i), background.crops.classes[i]);
+            train.truth.push(background.truth[i].clone());
+            train.pose_3d.push(None);
+        }
+    }
     let tests = test_sets(&set, &options.grid);
     println!(
-        "classifier crops: {} train ({} classes), {} rendered test, {} real test",
+        "classifier crops: {} train ({} classes, background windows included), {} rendered test, {} real test, {} background test",
         train.truth.len(),
         options.grid.len(),
         tests[0].1.truth.len(),
-        tests[1].1.truth.len()
+        tests[1].1.truth.len(),
+        tests[2].1.truth.len()
     );
     let progress = crate::progress_bar();
     let trained = cascades::train(&train, &options, &progress).map_err(|e| e.to_string())?;

@@ -1,0 +1,460 @@
+//! Sliding-window detection with the cascades (thesis sect. 7.2-7.3): every 96x160 window of every
+//! pyramid level at a stride is classified, its saliency is the peak of its vote distribution
+//! (eq. 7.1, as a fraction of the cascades), and people are the saliency peaks, refined by a local
+//! search at half the stride and kept when they do not overlap a stronger one.
+//!
+//! - **Adaptive cascade filtering** (eqs. 7.4-7.5): each window is classified with the first
+//!   `filter_cascades` cascades; only if one of them votes for a pose does the window get the rest.
+//! - **On-line randomization** (eq. 7.3): with a seed, each window draws its own cascades from the
+//!   pools (seeded by the window's level and position, so a frame's result is reproducible and does
+//!   not depend on the scan order); without one, every window uses the stored ensemble.
+//! - **Pose**: the window's vote-weighted mean 2D pose mapped back to the frame, θ and µ of the
+//!   winning class.
+//!
+//! A detector only finds people if its cascades were trained with background windows among their
+//! negatives (`train cascades --background N`); the pose-only cascades of ch. 6 vote on every
+//! window.
+
+use crate::cascade::{best_class, Cascades, Scratch};
+use crate::error::{Error, Result};
+use crate::hog::IntegralHistogram;
+use crate::image::GrayImage;
+use crate::pyramid::{Pyramid, PyramidOptions, PyramidSpec};
+use crate::rng::Rng;
+use crate::skeleton::{Pose2d, JOINT_COUNT};
+use crate::window::{BODY_BOTTOM_Y, BODY_CENTRE_X, BODY_HEIGHT_PX, BODY_TOP_Y, WINDOW_HEIGHT_PX, WINDOW_WIDTH_PX};
+
+/// Options of [`Detector::new`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DetectOptions {
+    /// Window stride in pixels of each pyramid level (8 by default: a window every 8 px at the
+    /// person's scale).
+    pub stride_px: usize,
+    /// Ratio between pyramid levels, in (1, 2].
+    pub scale_step: f32,
+    /// Cascades a window gets (at most the stored ensemble's size unless `online_seed` is set).
+    pub cascades: usize,
+    /// Cascades tried first; a window none of them votes for is dropped (0: every window gets all).
+    pub filter_cascades: usize,
+    /// The least saliency (peak votes / cascades) of a detection, in (0, 1].
+    pub min_score: f32,
+    /// Detections overlapping a stronger one by more than this intersection over union are dropped.
+    pub max_overlap: f32,
+    /// The most people reported.
+    pub max_people: usize,
+    /// Draw each window's cascades on line from this seed (eq. 7.3), or use the stored ensemble.
+    pub online_seed: Option<u64>,
+}
+
+impl Default for DetectOptions {
+    fn default() -> Self {
+        Self {
+            stride_px: 8,
+            scale_step: 1.2,
+            cascades: 100,
+            filter_cascades: 10,
+            min_score: 0.2,
+            max_overlap: 0.3,
+            max_people: 16,
+            online_seed: None,
+        }
+    }
+}
+
+/// One person found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Detection {
+    /// The body box `[x1, y1, x2, y2]` in frame pixels: head top to ground, half the height wide.
+    pub bbox: [f32; 4],
+    /// Saliency: the winning class's votes over the cascades, in [0, 1].
+    pub score: f32,
+    /// The winning class.
+    pub class: usize,
+    /// Viewpoint θ of the winning class, radians.
+    pub theta_rad: f32,
+    /// Gait phase µ of the winning class.
+    pub mu: f32,
+    /// The vote-weighted mean 2D pose in frame pixels.
+    pub joints: Pose2d,
+    /// Pyramid level and window corner in that level's pixels.
+    pub window: (usize, usize, usize),
+}
+
+/// A scanned window that passed the score.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Candidate {
+    score: f32,
+    level: usize,
+    x: usize,
+    y: usize,
+}
+
+/// The detector: a model and the buffers of its scan, reused from frame to frame.
+#[derive(Debug, Clone)]
+pub struct Detector {
+    model: Cascades,
+    options: DetectOptions,
+    pyramid: Pyramid,
+    hists: Vec<IntegralHistogram>,
+    scratch: Scratch,
+    candidates: Vec<Candidate>,
+    kept: Vec<Candidate>,
+    votes: Vec<u32>,
+    /// Windows classified in the last frame, and of those how many got past the filter.
+    pub windows: (usize, usize),
+}
+
+impl Detector {
+    /// A detector for `model`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidOption`] naming the first bad option: a stride of 0 or above 96, a scale
+    /// step outside (1, 2], no cascades, more filter cascades than cascades, more cascades than
+    /// the stored ensemble without `online_seed`, a score outside (0, 1], an overlap outside
+    /// [0, 1], or no people.
+    pub fn new(model: Cascades, options: &DetectOptions) -> Result<Self> {
+        let invalid = |name: &'static str, value: String, expected: &'static str| {
+            Err(Error::InvalidOption { name, value, expected })
+        };
+        let o = *options;
+        if o.stride_px == 0 || o.stride_px > WINDOW_WIDTH_PX {
+            return invalid("stride_px", o.stride_px.to_string(), "1..=96 px");
+        }
+        if o.cascades == 0 || (o.online_seed.is_none() && o.cascades > model.ensemble().len()) {
+            return invalid(
+                "cascades",
+                o.cascades.to_string(),
+                "1 up to the stored ensemble (or any with online_seed)",
+            );
+        }
+        if o.filter_cascades > o.cascades {
+            return invalid("filter_cascades", o.filter_cascades.to_string(), "at most `cascades`");
+        }
+        if !(o.min_score > 0.0 && o.min_score <= 1.0) {
+            return invalid("min_score", o.min_score.to_string(), "a fraction of the votes in (0, 1]");
+        }
+        if !(0.0..=1.0).contains(&o.max_overlap) {
+            return invalid("max_overlap", o.max_overlap.to_string(), "an intersection over union in [0, 1]");
+        }
+        if o.max_people == 0 {
+            return invalid("max_people", "0".into(), "at least 1");
+        }
+        let spec = PyramidSpec::from_options(&PyramidOptions {
+            scale_step: o.scale_step,
+            min_width_px: WINDOW_WIDTH_PX,
+            min_height_px: WINDOW_HEIGHT_PX,
+            ..PyramidOptions::default()
+        })?;
+        Ok(Self {
+            model,
+            options: o,
+            pyramid: Pyramid::new(spec),
+            hists: Vec::new(),
+            scratch: Scratch::default(),
+            candidates: Vec::new(),
+            kept: Vec::new(),
+            votes: Vec::new(),
+            windows: (0, 0),
+        })
+    }
+
+    /// The model.
+    pub fn model(&self) -> &Cascades {
+        &self.model
+    }
+
+    /// The saliency of one window (0 when the filter drops it); its votes are left in
+    /// `self.votes`.
+    fn saliency(&mut self, level: usize, x: usize, y: usize) -> Result<f32> {
+        let o = self.options;
+        let hist = &self.hists[level];
+        let classes = self.model.classes().len();
+        self.votes.resize(classes, 0);
+        let (first, rest) = (o.filter_cascades, o.cascades - o.filter_cascades);
+        match o.online_seed {
+            Some(seed) => {
+                // One generator per window, from its place: independent of the scan order.
+                let mut rng = Rng::new(seed ^ ((level as u64) << 48 | (y as u64) << 24 | x as u64));
+                let n = if first > 0 { first } else { o.cascades };
+                let v = self.model.classify_random(hist, (x, y), n, usize::MAX, &mut rng, &mut self.scratch)?;
+                self.votes.copy_from_slice(v);
+                if first > 0 {
+                    if best_class(&self.votes).is_none() {
+                        return Ok(0.0);
+                    }
+                    let v = self.model.classify_random(hist, (x, y), rest, usize::MAX, &mut rng, &mut self.scratch)?;
+                    self.votes.iter_mut().zip(v).for_each(|(a, b)| *a += b);
+                }
+            }
+            None => {
+                let ensemble = self.model.ensemble();
+                let n = if first > 0 { first } else { o.cascades };
+                let v = self.model.classify_with(ensemble, hist, x, y, n, &mut self.scratch)?;
+                if first > 0 {
+                    if best_class(v).is_none() {
+                        self.votes.fill(0);
+                        return Ok(0.0);
+                    }
+                    let v = self.model.classify_more(ensemble, hist, (x, y), first..o.cascades, &mut self.scratch)?;
+                    self.votes.copy_from_slice(v);
+                } else {
+                    self.votes.copy_from_slice(v);
+                }
+            }
+        }
+        Ok(self.votes.iter().copied().max().unwrap_or(0) as f32 / o.cascades as f32)
+    }
+
+    /// Finds the people in `frame`, strongest first, written to `out` (cleared first).
+    ///
+    /// # Errors
+    /// The errors of classification (none for a valid detector and frame). A frame smaller than the
+    /// window has no level and gives no detection.
+    ///
+    /// # Allocations
+    /// Only while the frame is larger than any before it; `out` keeps its capacity (give it room
+    /// for `max_people`).
+    pub fn detect(&mut self, frame: &GrayImage, out: &mut Vec<Detection>) -> Result<()> {
+        out.clear();
+        self.candidates.clear();
+        self.kept.clear();
+        self.windows = (0, 0);
+        self.pyramid.build(frame);
+        let levels = self.pyramid.levels().len();
+        while self.hists.len() < levels {
+            self.hists.push(IntegralHistogram::new(*self.model.binning()));
+        }
+        for (h, level) in self.hists.iter_mut().zip(self.pyramid.levels()) {
+            h.compute(level);
+        }
+        let stride = self.options.stride_px;
+        // Room for every window as a candidate, so that a frame of a seen size never allocates.
+        let windows: usize = self
+            .pyramid
+            .levels()
+            .iter()
+            .map(|l| ((l.width() - WINDOW_WIDTH_PX) / stride + 1) * ((l.height() - WINDOW_HEIGHT_PX) / stride + 1))
+            .sum();
+        self.candidates.reserve(windows);
+        self.kept.reserve(self.options.max_people);
+        for level in 0..levels {
+            let (w, h) = (self.hists[level].width(), self.hists[level].height());
+            for y in (0..=h - WINDOW_HEIGHT_PX).step_by(stride) {
+                for x in (0..=w - WINDOW_WIDTH_PX).step_by(stride) {
+                    let score = self.saliency(level, x, y)?;
+                    self.windows.0 += 1;
+                    if score > 0.0 {
+                        self.windows.1 += 1;
+                    }
+                    if score >= self.options.min_score {
+                        self.candidates.push(Candidate { score, level, x, y });
+                    }
+                }
+            }
+        }
+        // Local refinement: each candidate moves to the best of its half-stride neighbours.
+        let half = (stride / 2).max(1);
+        for i in 0..self.candidates.len() {
+            let mut best = self.candidates[i];
+            let (w, h) = (self.hists[best.level].width(), self.hists[best.level].height());
+            let c = self.candidates[i];
+            for (dx, dy) in [(-1i64, 0i64), (1, 0), (0, -1), (0, 1)] {
+                let x = c.x as i64 + dx * half as i64;
+                let y = c.y as i64 + dy * half as i64;
+                if x < 0 || y < 0 || x as usize + WINDOW_WIDTH_PX > w || y as usize + WINDOW_HEIGHT_PX > h {
+                    continue;
+                }
+                let s = self.saliency(c.level, x as usize, y as usize)?;
+                if s > best.score {
+                    best = Candidate { score: s, level: c.level, x: x as usize, y: y as usize };
+                }
+            }
+            self.candidates[i] = best;
+        }
+        self.candidates.sort_by(|a, b| {
+            b.score.total_cmp(&a.score).then(a.level.cmp(&b.level)).then(a.y.cmp(&b.y)).then(a.x.cmp(&b.x))
+        });
+        self.kept.clear();
+        for i in 0..self.candidates.len() {
+            if self.kept.len() >= self.options.max_people {
+                break;
+            }
+            let c = self.candidates[i];
+            let b = self.body_box(&c, frame);
+            if self.kept.iter().all(|k| iou(&self.body_box(k, frame), &b) <= self.options.max_overlap) {
+                self.kept.push(c);
+            }
+        }
+        for i in 0..self.kept.len() {
+            let c = self.kept[i];
+            // Classified again: `self.votes` holds the last window's.
+            self.saliency(c.level, c.x, c.y)?;
+            let votes = &self.votes;
+            let Some(class) = best_class(votes) else { continue };
+            let info = &self.model.classes()[class];
+            let (sx, sy) = self.pyramid.scale(c.level, frame.width(), frame.height()).unwrap_or((1.0, 1.0));
+            let mut joints = self.model.mean_pose_2d(votes).unwrap_or([[0.0; 2]; JOINT_COUNT]);
+            for j in &mut joints {
+                j[0] = (c.x as f32 + j[0]) * sx;
+                j[1] = (c.y as f32 + j[1]) * sy;
+            }
+            out.push(Detection {
+                bbox: self.body_box(&c, frame),
+                score: c.score,
+                class,
+                theta_rad: info.theta_rad,
+                mu: info.mu,
+                joints,
+                window: (c.level, c.x, c.y),
+            });
+        }
+        Ok(())
+    }
+
+    /// The body box of a window in frame pixels.
+    fn body_box(&self, c: &Candidate, frame: &GrayImage) -> [f32; 4] {
+        let (sx, sy) = self.pyramid.scale(c.level, frame.width(), frame.height()).unwrap_or((1.0, 1.0));
+        let half_width = BODY_HEIGHT_PX / 4.0;
+        [
+            (c.x as f32 + BODY_CENTRE_X - half_width) * sx,
+            (c.y as f32 + BODY_TOP_Y) * sy,
+            (c.x as f32 + BODY_CENTRE_X + half_width) * sx,
+            (c.y as f32 + BODY_BOTTOM_Y) * sy,
+        ]
+    }
+}
+
+/// Intersection over union of two boxes `[x1, y1, x2, y2]`.
+pub fn iou(a: &[f32; 4], b: &[f32; 4]) -> f32 {
+    let w = (a[2].min(b[2]) - a[0].max(b[0])).max(0.0);
+    let h = (a[3].min(b[3]) - a[1].max(b[1])).max(0.0);
+    let inter = w * h;
+    let union = (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter;
+    if union > 0.0 {
+        inter / union
+    } else {
+        0.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cascade::{ClassInfo, Ensemble, Rejector, Tree};
+    use crate::gradient::{Binning, BinningOptions};
+    use crate::hog::{BlockAspect, BlockShape, BlockShapeOptions};
+    #[cfg(target_arch = "wasm32")]
+    use wasm_bindgen_test::wasm_bindgen_test as test;
+
+    /// A rejector accepting a 16x16 block at window (40, 72) whose gradients are in `bins`.
+    fn oriented(bins: &[usize]) -> Rejector {
+        let shape =
+            BlockShape::from_options(&BlockShapeOptions { width_px: 16, cells: 2, aspect: BlockAspect::Square })
+                .unwrap();
+        let mut weights = vec![0.0; 36];
+        for cell in 0..4 {
+            for &b in bins {
+                weights[cell * 9 + b] = 1.0;
+            }
+        }
+        Rejector { x: 40, y: 72, shape, weights, cut: 1.7 }
+    }
+
+    /// Two classes: vertical stripes (class 0) or horizontal ones (class 1) at the window's
+    /// (40, 72); 20 stored cascades, all alike.
+    fn model() -> Cascades {
+        let info = |k: usize| ClassInfo {
+            mu: 0.5 * k as f32,
+            theta_rad: 0.0,
+            pose_2d: [[48.0, 32.0 + 8.0 * k as f32]; JOINT_COUNT],
+            pose_3d: [[0.0; 3]; JOINT_COUNT],
+        };
+        let tree = Tree { children: vec![vec![], vec![], vec![0, 1]] };
+        let pools = vec![vec![oriented(&[0, 8])], vec![oriented(&[4])], vec![]];
+        let ensemble = Ensemble::from_phi(3, vec![0; 3 * 20]).unwrap();
+        let binning = Binning::from_options(&BinningOptions::default()).unwrap();
+        Cascades::new(binning, (0, 0), vec![info(0), info(1)], tree, pools, ensemble).unwrap()
+    }
+
+    /// A flat frame with vertical stripes in the 16x16 square at (144, 104), where the window at
+    /// (104, 32) of level 0 has its block.
+    fn frame(stripes: bool) -> GrayImage {
+        let (w, h) = (300, 260);
+        let mut px = vec![128u8; w * h];
+        if stripes {
+            for y in 104..120 {
+                for x in 144..160 {
+                    px[y * w + x] = if (x / 2) % 2 == 0 { 30 } else { 220 };
+                }
+            }
+        }
+        GrayImage::from_vec(w, h, px).unwrap()
+    }
+
+    fn options() -> DetectOptions {
+        DetectOptions { cascades: 20, filter_cascades: 2, ..DetectOptions::default() }
+    }
+
+    #[test]
+    fn a_pattern_is_found_once_where_it_is_and_a_blank_frame_gives_nothing() {
+        let mut d = Detector::new(model(), &options()).unwrap();
+        let mut out = Vec::new();
+        d.detect(&frame(true), &mut out).unwrap();
+        assert_eq!(out.len(), 1, "{out:?}");
+        let p = &out[0];
+        assert_eq!((p.class, p.score, p.window.0), (0, 1.0, 0));
+        let expected = [128.0, 64.0, 176.0, 160.0];
+        for (a, b) in p.bbox.iter().zip(expected) {
+            assert!((a - b).abs() <= 8.0, "{:?} vs {expected:?}", p.bbox);
+        }
+        // The joints are the class's mean pose, moved to the window.
+        assert_eq!(p.joints[0], [p.window.1 as f32 + 48.0, p.window.2 as f32 + 32.0]);
+        assert!(d.windows.0 > 100 && d.windows.1 < d.windows.0 / 4, "{:?}", d.windows);
+        d.detect(&frame(false), &mut out).unwrap();
+        assert!(out.is_empty());
+        assert_eq!(d.windows.1, 0);
+        // A frame smaller than the window has no level: no detection, no error.
+        d.detect(&GrayImage::from_vec(50, 50, vec![0; 2500]).unwrap(), &mut out).unwrap();
+        assert!(out.is_empty());
+    }
+
+    #[test]
+    fn online_randomization_and_filtering_give_the_same_people_here() {
+        let mut out = Vec::new();
+        for o in [
+            DetectOptions { online_seed: Some(5), ..options() },
+            DetectOptions { filter_cascades: 0, ..options() },
+            DetectOptions { online_seed: Some(5), filter_cascades: 0, ..options() },
+        ] {
+            let mut d = Detector::new(model(), &o).unwrap();
+            d.detect(&frame(true), &mut out).unwrap();
+            assert_eq!(out.len(), 1, "{o:?}");
+            assert_eq!(out[0].class, 0);
+            let first = out.clone();
+            d.detect(&frame(true), &mut out).unwrap();
+            assert_eq!(out, first, "not reproducible with {o:?}");
+        }
+    }
+
+    #[test]
+    fn bad_options_are_named() {
+        let bad = [
+            DetectOptions { stride_px: 0, ..options() },
+            DetectOptions { scale_step: 1.0, ..options() },
+            DetectOptions { cascades: 0, ..options() },
+            DetectOptions { cascades: 21, ..options() },
+            DetectOptions { filter_cascades: 30, cascades: 20, ..options() },
+            DetectOptions { min_score: f32::NAN, ..options() },
+            DetectOptions { min_score: 0.0, ..options() },
+            DetectOptions { max_overlap: -0.1, ..options() },
+            DetectOptions { max_people: 0, ..options() },
+        ];
+        for o in bad {
+            assert!(matches!(Detector::new(model(), &o), Err(Error::InvalidOption { .. })), "{o:?}");
+        }
+        // More cascades than stored is fine when they are drawn on line.
+        assert!(Detector::new(model(), &DetectOptions { cascades: 50, online_seed: Some(1), ..options() }).is_ok());
+        assert_eq!(iou(&[0.0, 0.0, 2.0, 2.0], &[1.0, 1.0, 3.0, 3.0]), 1.0 / 7.0);
+        assert_eq!(iou(&[0.0, 0.0, 1.0, 1.0], &[2.0, 2.0, 3.0, 3.0]), 0.0);
+    }
+}
