@@ -5,10 +5,12 @@
 //! cascade-pose train data --out DIR [--seed N] [--data DIR] ...   the training crops (--features train)
 //! cascade-pose train cascades --out FILE [--seed N] ...            the pose classifier (--features train)
 //! cascade-pose eval classes --model FILE [--data DIR] ...          its accuracy on held-out crops
+//! cascade-pose detect IMAGES... --model FILE --json OUT.json       people and poses in images
 //! cascade-pose version
 //! ```
 //!
-//! The detector and tracker verbs (`detect`, `track`) arrive with those stages.
+//! The tracker verb (`track`) and the detection scoring (`eval --annotations`) arrive with those
+//! stages.
 
 use cascade_pose::pipeline::{FrameOptions, FrameProcessor};
 use std::process::ExitCode;
@@ -38,6 +40,11 @@ pub(crate) const USAGE: &str = "usage:
       held-out accuracy of a cascades blob (or of cascades trained in this run, timed) on rendered and
       real (TUD) test crops, per n_h and n_c; with --baselines, next to one-vs-all SVMs, a random
       forest and PSH trained in the same run on the same crops (needs --features train)
+  cascade-pose detect IMAGES... --model FILE --json OUT.json [--draw DIR] [--cascades N] [--filter N]
+                      [--stride PX] [--scale-step S] [--min-score F] [--max-people N] [--seed N]
+      people in image files: boxes, scores, 13 joints, viewpoint and phase as pose-set JSON, with ms
+      per image; --draw writes each image with its people drawn; --seed draws the cascades on line
+      (needs --features train for the image decoders; the model must be trained with --background)
   cascade-pose version";
 
 fn main() -> ExitCode {
@@ -46,6 +53,7 @@ fn main() -> ExitCode {
         Some("bench") => bench(&args[1..]),
         Some("train") => train(&args[1..]),
         Some("eval") => eval(&args[1..]),
+        Some("detect") => detect(&args[1..]),
         Some("version") => {
             println!("cascade-pose {}", cascade_pose::VERSION);
             Ok(())
@@ -70,6 +78,20 @@ fn main() -> ExitCode {
 fn train(_: &[String]) -> Result<(), String> {
     Err("this build has no training tools: build with `cargo run --release --features train --bin cascade-pose`".into())
 }
+
+#[cfg(not(feature = "train"))]
+fn detect(_: &[String]) -> Result<(), String> {
+    Err("this build cannot decode images: build with `cargo run --release --features train --bin cascade-pose`".into())
+}
+
+#[cfg(feature = "train")]
+fn detect(args: &[String]) -> Result<(), String> {
+    detection::detect(args)
+}
+
+#[cfg(feature = "train")]
+#[path = "cascade-pose/detect.rs"]
+mod detection;
 
 #[cfg(not(feature = "train"))]
 fn eval(_: &[String]) -> Result<(), String> {

@@ -1,0 +1,131 @@
+//! `detect`: people and their pose in image files, written as pose-set JSON (and optionally drawn).
+
+use cascade_pose::detect::{DetectOptions, Detector};
+use cascade_pose::image::{GrayImage, RgbaView};
+use cascade_pose::model::cascades as blob;
+use cascade_pose::poseset::{Person, PoseImage, PoseSet};
+use cascade_pose::train::sheets::draw_pose;
+use serde_json::{json, Map};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+fn value<T: std::str::FromStr>(flag: &str, v: Option<&String>) -> Result<T, String> {
+    v.ok_or_else(|| format!("{flag} needs a value"))?.parse().map_err(|_| format!("{flag}: not a valid number"))
+}
+
+/// Draws the box and the skeleton of every person over the image and saves it as PNG.
+fn draw(rgb: &mut image::RgbImage, people: &[Person], out: &Path) -> Result<(), String> {
+    for p in people {
+        if let Some([x1, y1, x2, y2]) = p.bbox {
+            let c = image::Rgb([255, 220, 0]);
+            for x in x1.max(0.0) as u32..(x2 as u32).min(rgb.width()) {
+                for y in [y1, y2] {
+                    if y >= 0.0 && (y as u32) < rgb.height() {
+                        rgb.put_pixel(x, y as u32, c);
+                    }
+                }
+            }
+            for y in y1.max(0.0) as u32..(y2 as u32).min(rgb.height()) {
+                for x in [x1, x2] {
+                    if x >= 0.0 && (x as u32) < rgb.width() {
+                        rgb.put_pixel(x as u32, y, c);
+                    }
+                }
+            }
+        }
+        let joints: Vec<[f32; 2]> = p.joints.iter().map(|j| [j[0], j[1]]).collect();
+        if let Ok(joints) = <[[f32; 2]; 13]>::try_from(joints) {
+            draw_pose(rgb, [0, 0], &joints, &[true; 13]);
+        }
+    }
+    rgb.save(out).map_err(|e| format!("{}: {e}", out.display()))
+}
+
+pub fn detect(args: &[String]) -> Result<(), String> {
+    let mut model: Option<PathBuf> = None;
+    let mut json_out: Option<PathBuf> = None;
+    let mut draw_dir: Option<PathBuf> = None;
+    let mut options = DetectOptions::default();
+    let mut images: Vec<PathBuf> = Vec::new();
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "--model" => model = Some(PathBuf::from(it.next().ok_or("--model needs a file")?)),
+            "--json" => json_out = Some(PathBuf::from(it.next().ok_or("--json needs a file")?)),
+            "--draw" => draw_dir = Some(PathBuf::from(it.next().ok_or("--draw needs a folder")?)),
+            "--cascades" => options.cascades = value(a, it.next())?,
+            "--filter" => options.filter_cascades = value(a, it.next())?,
+            "--stride" => options.stride_px = value(a, it.next())?,
+            "--scale-step" => options.scale_step = value(a, it.next())?,
+            "--min-score" => options.min_score = value(a, it.next())?,
+            "--max-people" => options.max_people = value(a, it.next())?,
+            "--seed" => options.online_seed = Some(value(a, it.next())?),
+            flag if flag.starts_with("--") => return Err(format!("unknown option `{flag}`\n{}", crate::USAGE)),
+            file => images.push(PathBuf::from(file)),
+        }
+    }
+    let path = model.ok_or("detect needs --model FILE")?;
+    let json_out = json_out.ok_or("detect needs --json OUT.json")?;
+    if images.is_empty() {
+        return Err("detect needs at least one image".into());
+    }
+    let bytes = std::fs::read(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let model = blob::from_bytes(&bytes).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut detector = Detector::new(model, &options).map_err(|e| e.to_string())?;
+    if let Some(d) = &draw_dir {
+        std::fs::create_dir_all(d).map_err(|e| format!("{}: {e}", d.display()))?;
+    }
+    let mut set = PoseSet::new();
+    let mut gray = GrayImage::default();
+    let mut found = Vec::with_capacity(options.max_people);
+    for file in &images {
+        let decoded = image::open(file).map_err(|e| format!("{}: {e}", file.display()))?;
+        let rgba = decoded.to_rgba8();
+        let (w, h) = (rgba.width() as usize, rgba.height() as usize);
+        let view = RgbaView::new(rgba.as_raw(), w, h).map_err(|e| format!("{}: {e}", file.display()))?;
+        let t = Instant::now();
+        gray.set_from_rgba(&view);
+        detector.detect(&gray, &mut found).map_err(|e| format!("{}: {e}", file.display()))?;
+        let ms = t.elapsed().as_secs_f64() * 1000.0;
+        let people: Vec<Person> = found
+            .iter()
+            .map(|d| {
+                let mut extra = Map::new();
+                extra.insert("class".into(), json!(d.class));
+                extra.insert("theta_rad".into(), json!(d.theta_rad));
+                extra.insert("mu".into(), json!(d.mu));
+                // No per-joint confidence yet: every joint carries the detection's score.
+                Person {
+                    bbox: Some(d.bbox),
+                    score: Some(d.score),
+                    joints: d.joints.iter().map(|j| [j[0], j[1], d.score]).collect(),
+                    extra,
+                }
+            })
+            .collect();
+        if let Some(d) = &draw_dir {
+            let name = file.file_stem().map_or("image".into(), |s| s.to_string_lossy().to_string());
+            draw(&mut decoded.to_rgb8(), &people, &d.join(format!("{name}.png")))?;
+        }
+        let mut extra = Map::new();
+        extra.insert("ms".into(), json!((ms * 100.0).round() / 100.0));
+        extra.insert("windows".into(), json!(detector.windows.0));
+        eprintln!(
+            "{}: {} people in {ms:.1} ms ({} windows, {} past the filter)",
+            file.display(),
+            people.len(),
+            detector.windows.0,
+            detector.windows.1
+        );
+        set.images.push(PoseImage {
+            file: file.display().to_string(),
+            width: w as u32,
+            height: h as u32,
+            people,
+            extra,
+        });
+    }
+    std::fs::write(&json_out, set.to_json()).map_err(|e| format!("{}: {e}", json_out.display()))?;
+    println!("wrote {} ({} images)", json_out.display(), set.images.len());
+    Ok(())
+}
