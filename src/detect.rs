@@ -311,6 +311,35 @@ impl Detector {
         Ok(())
     }
 
+    /// Copies the 96x160 window at (x, y) of pyramid level `level` of the last frame into `out`
+    /// (row-major gray): what hard-negative mining keeps of a false detection.
+    ///
+    /// # Errors
+    /// [`Error::BlockOutside`] for a window outside the level (or a level that was not built),
+    /// [`Error::OutputLength`] for a wrong `out`.
+    pub fn window_pixels(&self, (level, x, y): (usize, usize, usize), out: &mut [u8]) -> Result<()> {
+        const CROP: usize = WINDOW_WIDTH_PX * WINDOW_HEIGHT_PX;
+        if out.len() != CROP {
+            return Err(Error::OutputLength { what: "window pixels", expected: CROP, actual: out.len() });
+        }
+        let img = self.pyramid.levels().get(level);
+        let (w, h) = img.map_or((0, 0), |i| (i.width(), i.height()));
+        let Some(img) = img.filter(|_| x + WINDOW_WIDTH_PX <= w && y + WINDOW_HEIGHT_PX <= h) else {
+            return Err(Error::BlockOutside {
+                x,
+                y,
+                width: WINDOW_WIDTH_PX,
+                height: WINDOW_HEIGHT_PX,
+                image_width: w,
+                image_height: h,
+            });
+        };
+        for (row, o) in out.chunks_exact_mut(WINDOW_WIDTH_PX).enumerate() {
+            o.copy_from_slice(&img.row(y + row)[x..x + WINDOW_WIDTH_PX]);
+        }
+        Ok(())
+    }
+
     /// The body box of a window in frame pixels.
     fn body_box(&self, c: &Candidate, frame: &GrayImage) -> [f32; 4] {
         let (sx, sy) = self.pyramid.scale(c.level, frame.width(), frame.height()).unwrap_or((1.0, 1.0));
@@ -413,6 +442,14 @@ mod tests {
         d.detect(&frame(false), &mut out).unwrap();
         assert!(out.is_empty());
         assert_eq!(d.windows.1, 0);
+        // The window of the detection holds the stripes.
+        let mut px = vec![0u8; 96 * 160];
+        d.detect(&frame(true), &mut out).unwrap();
+        d.window_pixels(out[0].window, &mut px).unwrap();
+        let (wx, wy) = (out[0].window.1, out[0].window.2);
+        assert_eq!((px[(108 - wy) * 96 + (144 - wx)], px[(108 - wy) * 96 + (146 - wx)]), (30, 220));
+        assert!(d.window_pixels((0, 250, 0), &mut px).is_err());
+        assert!(d.window_pixels((9, 0, 0), &mut px).is_err());
         // A frame smaller than the window has no level: no detection, no error.
         d.detect(&GrayImage::from_vec(50, 50, vec![0; 2500]).unwrap(), &mut out).unwrap();
         assert!(out.is_empty());

@@ -27,13 +27,16 @@ pub(crate) const USAGE: &str = "usage:
       (needs a build with --features train)
   cascade-pose train cascades --out FILE [--data DIR] [--seed N] [--data-seed N] [--renders-per-class K]
                               [--views V] [--phases P] [--candidates N] [--keep N] [--ship-keep N]
-                              [--per-class N] [--background N] [--cascades N] [--max-branches K]
+                              [--per-class N] [--background N] [--hard-negatives PASSES] [--cascades N]
+                              [--max-branches K]
                               [--threads T] [--sheets DIR]
       train the randomized hierarchical cascades (thesis ch. 6) on the rendered and TUD training crops
       (the data set of `train data` with 48 renders per class unless --renders-per-class says otherwise),
       write the blob (pools cut to --ship-keep rejectors, 8-bit weights) and print the report and the
       held-out accuracy sweep; --background N adds up to N background windows to every node's
-      negatives, so that the cascades reject windows without a person (needs --features train)
+      negatives, so that the cascades reject windows without a person; --hard-negatives P then runs P
+      passes of mining false detections on the INRIA training backgrounds and retraining, printing
+      false positives per held-out background image after each (needs --features train)
   cascade-pose eval classes (--model FILE | --train) [--baselines] [--trees N] [--data DIR]
                             [--data-seed N] [--renders-per-class K] [--keeps 10,50,100,400]
                             [--counts 1,10,100,1000] [--seed N]

@@ -42,6 +42,7 @@ pub mod datasets;
 pub mod domain_gap;
 pub mod forest;
 pub mod gait;
+pub mod hard_negatives;
 pub mod hierarchy;
 pub mod llr;
 pub mod mocap;

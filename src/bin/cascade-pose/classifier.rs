@@ -55,7 +55,7 @@ impl DataArgs {
         Ok(true)
     }
 
-    fn build(&self) -> Result<TrainingSet, String> {
+    fn build(&self) -> Result<(DataSources, TrainingSet), String> {
         let t = Instant::now();
         let (sources, notes) = DataSources::load(&self.root).map_err(|e| e.to_string())?;
         for n in &notes {
@@ -67,7 +67,7 @@ impl DataArgs {
             return Err(format!("{} groups are in both splits, e.g. {:?}", leaks.len(), leaks[0]));
         }
         eprintln!("training set: {} entries in {:.1} s", set.entries.len(), t.elapsed().as_secs_f32());
-        Ok(set)
+        Ok((sources, set))
     }
 }
 
@@ -124,6 +124,7 @@ pub fn train_cascades(args: &[String]) -> Result<(), String> {
     let mut out: Option<PathBuf> = None;
     let (mut views, mut phases) = (options.grid.views(), options.grid.phases());
     let mut ship_keep = 100;
+    let mut hard_passes = 0usize;
     let mut sheets: Option<PathBuf> = None;
     let mut it = args.iter();
     while let Some(flag) = it.next() {
@@ -142,6 +143,7 @@ pub fn train_cascades(args: &[String]) -> Result<(), String> {
             "--sheets" => sheets = Some(PathBuf::from(it.next().ok_or("--sheets needs a folder")?)),
             "--per-class" => r.max_per_class = number(flag, it.next())?,
             "--background" => r.max_background = number(flag, it.next())?,
+            "--hard-negatives" => hard_passes = number(flag, it.next())?,
             "--cascades" => options.cascades = number(flag, it.next())?,
             "--threads" => r.threads = number(flag, it.next())?,
             "--max-branches" => {
@@ -154,7 +156,7 @@ pub fn train_cascades(args: &[String]) -> Result<(), String> {
     let out = out.ok_or("train cascades needs --out FILE")?;
     options.grid = TorusGrid::new(views, phases).map_err(|e| e.to_string())?;
     let start = Instant::now();
-    let set = data.build()?;
+    let (sources, set) = data.build()?;
     let mut train = class_set(&set, &options.grid, Split::Train, Group::All);
     if options.rejectors.max_background > 0 {
         let background = class_set(&set, &options.grid, Split::Train, Group::Background);
@@ -174,7 +176,13 @@ pub fn train_cascades(args: &[String]) -> Result<(), String> {
         tests[2].1.truth.len()
     );
     let progress = crate::progress_bar();
-    let trained = cascades::train(&train, &options, &progress).map_err(|e| e.to_string())?;
+    let mut trained = cascades::train(&train, &options, &progress).map_err(|e| e.to_string())?;
+    if hard_passes > 0 {
+        if options.rejectors.max_background == 0 {
+            return Err("--hard-negatives needs --background N: the cascades must learn to reject".into());
+        }
+        trained = hard_negative_passes(&sources, trained, &mut train, &mut options, hard_passes, &tests)?;
+    }
     let h = &trained.hierarchy;
     let inner = h.nodes.iter().filter(|n| !n.children.is_empty()).count();
     println!(
@@ -225,6 +233,77 @@ pub fn train_cascades(args: &[String]) -> Result<(), String> {
     Ok(())
 }
 
+/// Passes of hard-negative mining (thesis sect. 7.2): each scans the training background images with
+/// the current cascades, adds the false detections to the background crops (all of them taking
+/// part at every node) and retrains; prints the learning curve.
+fn hard_negative_passes(
+    sources: &DataSources,
+    mut trained: cascades::Trained,
+    train: &mut ClassSet,
+    options: &mut CascadeOptions,
+    passes: usize,
+    tests: &[(&'static str, ClassSet)],
+) -> Result<cascades::Trained, String> {
+    use cascade_pose::train::hard_negatives::{false_positives, load_gray, mine, MiningOptions};
+    let negatives = sources.negatives.as_ref().ok_or("hard negatives need the INRIA background images")?;
+    let load = |split: Split| -> Result<Vec<_>, String> {
+        negatives.split(split).map(|i| load_gray(i).map_err(|e| e.to_string())).collect()
+    };
+    let (train_images, test_images) = (load(Split::Train)?, load(Split::Test)?);
+    let mining = MiningOptions::default();
+    let measure =
+        cascade_pose::detect::DetectOptions { cascades: 100, ..cascade_pose::detect::DetectOptions::default() };
+    let background_test = &tests[2].1;
+    let rejection = |t: &cascades::Trained| -> Result<f32, String> {
+        let hists = cascades::integrals(background_test, t.model.binning());
+        let grid = TorusGrid::new(t.model.grid().0, t.model.grid().1).map_err(|e| e.to_string())?;
+        Ok(cascades::evaluate(&t.model, t.model.ensemble(), 100, background_test, &hists, &grid)
+            .map_err(|e| e.to_string())?
+            .no_vote)
+    };
+    println!(
+        "hard negatives: {} train and {} test background images; false positives per test image with 100 cascades:",
+        train_images.len(),
+        test_images.len()
+    );
+    for pass in 0..=passes {
+        let t = Instant::now();
+        let fp = false_positives(&trained.model, &test_images, &measure).map_err(|e| e.to_string())?;
+        let rejected = rejection(&trained)?;
+        println!(
+            "  pass {pass}: {fp:.2} false positives per test image, {:.1} % of held-out background windows without a vote ({:.1} s)",
+            100.0 * rejected,
+            t.elapsed().as_secs_f32()
+        );
+        if pass == passes {
+            break;
+        }
+        let t = Instant::now();
+        let mined = mine(&trained.model, &train_images, &mining).map_err(|e| e.to_string())?;
+        for i in 0..mined.crops.len() {
+            train.crops.push(mined.crops.crop(i), mined.crops.classes[i]);
+            train.truth.push(cascades::Truth {
+                class: cascade_pose::train::rejectors::BACKGROUND,
+                joints: [[0.0; 2]; 13],
+                labelled: [false; 13],
+            });
+            train.pose_3d.push(None);
+        }
+        options.rejectors.max_background += mined.crops.len();
+        println!(
+            "  mined {} false detections in {} windows of {} images, kept {} ({:.1} s); retraining with up to {} background windows a node",
+            mined.detections,
+            mined.windows,
+            mined.images,
+            mined.crops.len(),
+            t.elapsed().as_secs_f32(),
+            options.rejectors.max_background
+        );
+        trained = cascades::train(train, options, &crate::progress_bar()).map_err(|e| e.to_string())?;
+    }
+    Ok(trained)
+}
+
 pub fn eval_classes(args: &[String]) -> Result<(), String> {
     let mut data = DataArgs::new();
     let mut model: Option<PathBuf> = None;
@@ -250,7 +329,7 @@ pub fn eval_classes(args: &[String]) -> Result<(), String> {
             other => return Err(format!("unknown option `{other}`\n{}", crate::USAGE)),
         }
     }
-    let set = data.build()?;
+    let (_, set) = data.build()?;
     let (path, model, cascade_seconds) = match (model, retrain) {
         (Some(path), false) => {
             let bytes = std::fs::read(&path).map_err(|e| format!("{}: {e}", path.display()))?;
