@@ -626,6 +626,22 @@ pub fn mean_pose_2d(classes: &[ClassInfo], votes: &[u32]) -> Option<Pose2d> {
     Some(out)
 }
 
+/// Per joint, the vote-weighted standard deviation of `classes`' mean 2D positions around their
+/// weighted mean, in window pixels: how much the voted classes disagree about where the joint is
+/// (0 when all votes agree). `None` when no class has a vote.
+pub fn joint_spread(classes: &[ClassInfo], votes: &[u32]) -> Option<[f32; JOINT_COUNT]> {
+    let mean = mean_pose_2d(classes, votes)?;
+    let total: u64 = votes.iter().map(|&v| u64::from(v)).sum();
+    let mut var = [0.0f32; JOINT_COUNT];
+    for (c, &v) in classes.iter().zip(votes) {
+        let w = v as f32 / total as f32;
+        for ((s, p), m) in var.iter_mut().zip(&c.pose_2d).zip(&mean) {
+            *s += w * ((p[0] - m[0]).powi(2) + (p[1] - m[1]).powi(2));
+        }
+    }
+    Some(var.map(f32::sqrt))
+}
+
 /// The class with the most votes (the lowest index among ties); `None` when no class has a vote.
 pub fn best_class(votes: &[u32]) -> Option<usize> {
     let (best, &v) = votes.iter().enumerate().max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(&a.0)))?;
@@ -726,6 +742,11 @@ pub(crate) mod tests {
         assert_eq!(p[5][1], 100.0);
         assert!((m.mean_pose_3d(&[0, 1, 1]).unwrap()[3][2] - 1.5).abs() < 1e-6);
         assert!(m.mean_pose_2d(&[0, 0, 0]).is_none());
+        // Classes 0 and 1 put every joint 10 px apart: equal votes spread them by 5 px.
+        let spread = joint_spread(m.classes(), &[1, 1, 0]).unwrap();
+        assert!(spread.iter().all(|&s| (s - 5.0).abs() < 1e-4), "{spread:?}");
+        assert_eq!(joint_spread(m.classes(), &[3, 0, 0]).unwrap(), [0.0; JOINT_COUNT]);
+        assert!(joint_spread(m.classes(), &[0, 0, 0]).is_none());
     }
 
     #[test]

@@ -15,7 +15,7 @@
 //! negatives (`train cascades --background N`); the pose-only cascades of ch. 6 vote on every
 //! window.
 
-use crate::cascade::{best_class, Cascades, Scratch};
+use crate::cascade::{best_class, joint_spread, Cascades, Scratch};
 use crate::error::{Error, Result};
 use crate::hog::IntegralHistogram;
 use crate::image::GrayImage;
@@ -76,6 +76,10 @@ pub struct Detection {
     pub mu: f32,
     /// The vote-weighted mean 2D pose in frame pixels.
     pub joints: Pose2d,
+    /// Per joint, a confidence in [0, 1]: the score times `exp(-(s / 8 px)²)`, where `s` is how
+    /// far the voted classes disagree about the joint in window pixels ([`joint_spread`]): a joint
+    /// all votes put in one place is as sure as the detection, one they scatter is not.
+    pub joint_confidence: [f32; JOINT_COUNT],
     /// Pyramid level and window corner in that level's pixels.
     pub window: (usize, usize, usize),
 }
@@ -298,7 +302,10 @@ impl Detector {
                 j[0] = (c.x as f32 + j[0]) * sx;
                 j[1] = (c.y as f32 + j[1]) * sy;
             }
+            let spread = joint_spread(self.model.classes(), votes).unwrap_or([f32::INFINITY; JOINT_COUNT]);
+            let joint_confidence = spread.map(|s| c.score * (-(s / 8.0).powi(2)).exp());
             out.push(Detection {
+                joint_confidence,
                 bbox: self.body_box(&c, frame),
                 score: c.score,
                 class,
@@ -436,6 +443,8 @@ mod tests {
         for (a, b) in p.bbox.iter().zip(expected) {
             assert!((a - b).abs() <= 8.0, "{:?} vs {expected:?}", p.bbox);
         }
+        // Only class 0 voted: every joint is as sure as the detection.
+        assert_eq!(p.joint_confidence, [1.0; JOINT_COUNT]);
         // The joints are the class's mean pose, moved to the window.
         assert_eq!(p.joints[0], [p.window.1 as f32 + 48.0, p.window.2 as f32 + 32.0]);
         assert!(d.windows.0 > 100 && d.windows.1 < d.windows.0 / 4, "{:?}", d.windows);

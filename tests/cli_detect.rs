@@ -40,6 +40,7 @@ fn detect_writes_a_pose_set_for_every_image_and_draws_them() {
     assert!(set.images[0].extra.contains_key("ms"));
     for p in &set.images[0].people {
         assert_eq!(p.joints.len(), 13);
+        assert!(p.joints.iter().all(|j| (0.0..=1.0).contains(&j[2])), "{:?}", p.joints);
         assert!(p.score.is_some_and(|s| s > 0.0 && s <= 1.0));
     }
     assert!(dir.join("drawn/frame.png").exists());

@@ -94,11 +94,10 @@ pub fn detect(args: &[String]) -> Result<(), String> {
                 extra.insert("class".into(), json!(d.class));
                 extra.insert("theta_rad".into(), json!(d.theta_rad));
                 extra.insert("mu".into(), json!(d.mu));
-                // No per-joint confidence yet: every joint carries the detection's score.
                 Person {
                     bbox: Some(d.bbox),
                     score: Some(d.score),
-                    joints: d.joints.iter().map(|j| [j[0], j[1], d.score]).collect(),
+                    joints: d.joints.iter().zip(&d.joint_confidence).map(|(j, &c)| [j[0], j[1], c]).collect(),
                     extra,
                 }
             })
