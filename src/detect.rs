@@ -80,6 +80,8 @@ pub struct Detection {
     /// far the voted classes disagree about the joint in window pixels ([`joint_spread`]): a joint
     /// all votes put in one place is as sure as the detection, one they scatter is not.
     pub joint_confidence: [f32; JOINT_COUNT],
+    /// The vote-weighted mean 3D pose, metres, body-centred (Z up, facing +Y at θ = 0).
+    pub joints_3d: crate::cascade::Pose3d,
     /// Pyramid level and window corner in that level's pixels.
     pub window: (usize, usize, usize),
 }
@@ -304,7 +306,9 @@ impl Detector {
             }
             let spread = joint_spread(self.model.classes(), votes).unwrap_or([f32::INFINITY; JOINT_COUNT]);
             let joint_confidence = spread.map(|s| c.score * (-(s / 8.0).powi(2)).exp());
+            let joints_3d = self.model.mean_pose_3d(votes).unwrap_or([[0.0; 3]; JOINT_COUNT]);
             out.push(Detection {
+                joints_3d,
                 joint_confidence,
                 bbox: self.body_box(&c, frame),
                 score: c.score,

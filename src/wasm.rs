@@ -6,8 +6,11 @@
 //! `p.process()`. Views into wasm memory are detached when the memory grows, so JS rebuilds them
 //! every frame; they are cheap.
 
+use crate::detect::{DetectOptions, Detection, Detector};
 use crate::gradient::BinningOptions;
+use crate::image::{GrayImage, RgbaView};
 use crate::pipeline::{FrameOptions, FrameProcessor as CoreProcessor};
+use crate::skeleton::JOINT_NAMES;
 use serde::{Deserialize, Serialize};
 use wasm_bindgen::prelude::*;
 
@@ -236,5 +239,218 @@ impl FrameProcessor {
     #[wasm_bindgen(js_name = stageMs)]
     pub fn stage_ms(&self) -> Result<JsValue, JsError> {
         serde_wasm_bindgen::to_value(&self.stage_ms).map_err(|e| JsError::new(&e.to_string()))
+    }
+}
+
+/// Options accepted by `new PoseDetector(modelBytes, options)`; every field optional.
+#[derive(Debug, Default, Deserialize)]
+#[serde(rename_all = "camelCase")]
+struct JsDetectOptions {
+    stride_px: Option<f64>,
+    scale_step: Option<f32>,
+    cascades: Option<f64>,
+    filter_cascades: Option<f64>,
+    min_score: Option<f32>,
+    max_overlap: Option<f32>,
+    max_people: Option<f64>,
+    seed: Option<f64>,
+}
+
+impl JsDetectOptions {
+    const KEYS: &'static [&'static str] =
+        &["stridePx", "scaleStep", "cascades", "filterCascades", "minScore", "maxOverlap", "maxPeople", "seed"];
+}
+
+/// One keypoint of a pose, named as in the library's skeleton.
+#[derive(Debug, Serialize)]
+struct JsKeypoint {
+    name: &'static str,
+    x: f32,
+    y: f32,
+    score: f32,
+}
+
+/// One 3D keypoint, metres.
+#[derive(Debug, Serialize)]
+struct JsKeypoint3d {
+    name: &'static str,
+    x: f32,
+    y: f32,
+    z: f32,
+}
+
+/// One person, shaped like the pose APIs of TF.js pose-detection.
+#[derive(Debug, Serialize)]
+#[serde(rename_all = "camelCase")]
+struct JsPose {
+    /// `[x1, y1, x2, y2]` in frame pixels.
+    #[serde(rename = "box")]
+    bbox: [f32; 4],
+    score: f32,
+    keypoints: Vec<JsKeypoint>,
+    keypoints3_d: Vec<JsKeypoint3d>,
+    /// θ, radians.
+    viewpoint: f32,
+    /// µ in [0, 1).
+    phase: f32,
+    class: usize,
+}
+
+impl From<&Detection> for JsPose {
+    fn from(d: &Detection) -> Self {
+        JsPose {
+            bbox: d.bbox,
+            score: d.score,
+            keypoints: (0..JOINT_NAMES.len())
+                .map(|j| JsKeypoint {
+                    name: JOINT_NAMES[j],
+                    x: d.joints[j][0],
+                    y: d.joints[j][1],
+                    score: d.joint_confidence[j],
+                })
+                .collect(),
+            keypoints3_d: (0..JOINT_NAMES.len())
+                .map(|j| JsKeypoint3d {
+                    name: JOINT_NAMES[j],
+                    x: d.joints_3d[j][0],
+                    y: d.joints_3d[j][1],
+                    z: d.joints_3d[j][2],
+                })
+                .collect(),
+            viewpoint: d.theta_rad,
+            phase: d.mu,
+            class: d.class,
+        }
+    }
+}
+
+/// Finds people and their pose in frames with a cascades model (`models/cascades-vN.bin`).
+///
+/// ```text
+/// const d = new PoseDetector(new Uint8Array(await (await fetch(url)).arrayBuffer()), {cascades: 100});
+/// d.setFrameSize(w, h);
+/// new Uint8Array(memory.buffer, d.inputPtr(), d.inputLen()).set(rgba);
+/// const poses = d.detect();   // [{box, score, keypoints: [{name, x, y, score}], keypoints3D, viewpoint, phase}]
+/// ```
+#[wasm_bindgen]
+pub struct PoseDetector {
+    detector: Detector,
+    rgba: Vec<u8>,
+    size: (usize, usize),
+    gray: GrayImage,
+    found: Vec<Detection>,
+    ms: f64,
+    clock: Clock,
+}
+
+#[wasm_bindgen]
+impl PoseDetector {
+    /// `new PoseDetector(modelBytes, {stridePx = 8, scaleStep = 1.2, cascades = 100,
+    /// filterCascades = 10, minScore = 0.2, maxOverlap = 0.3, maxPeople = 16, seed})`. Throws on a
+    /// bad model (naming what is wrong with it) or an invalid or unknown option.
+    #[wasm_bindgen(constructor)]
+    pub fn new(model: &[u8], options: JsValue) -> Result<PoseDetector, JsError> {
+        let opts: JsDetectOptions = if options.is_undefined() || options.is_null() {
+            JsDetectOptions::default()
+        } else {
+            reject_unknown_keys(&options, JsDetectOptions::KEYS)?;
+            serde_wasm_bindgen::from_value(options)
+                .map_err(|e| JsError::new(&format!("invalid PoseDetector options: {e}")))?
+        };
+        let d = DetectOptions::default();
+        let options = DetectOptions {
+            stride_px: opts.stride_px.map(|v| to_index("stridePx", v)).transpose()?.unwrap_or(d.stride_px),
+            scale_step: opts.scale_step.unwrap_or(d.scale_step),
+            cascades: opts.cascades.map(|v| to_index("cascades", v)).transpose()?.unwrap_or(d.cascades),
+            filter_cascades: opts
+                .filter_cascades
+                .map(|v| to_index("filterCascades", v))
+                .transpose()?
+                .unwrap_or(d.filter_cascades),
+            min_score: opts.min_score.unwrap_or(d.min_score),
+            max_overlap: opts.max_overlap.unwrap_or(d.max_overlap),
+            max_people: opts.max_people.map(|v| to_index("maxPeople", v)).transpose()?.unwrap_or(d.max_people),
+            online_seed: opts.seed.map(|v| to_index("seed", v)).transpose()?.map(|v| v as u64),
+        };
+        let model = crate::model::cascades::from_bytes(model).map_err(js_error)?;
+        let found = Vec::with_capacity(options.max_people);
+        Ok(Self {
+            detector: Detector::new(model, &options).map_err(js_error)?,
+            rgba: Vec::new(),
+            size: (0, 0),
+            gray: GrayImage::default(),
+            found,
+            ms: 0.0,
+            clock: Clock::new(),
+        })
+    }
+
+    /// Sizes the input buffer for `width` x `height` RGBA frames. Throws for a zero or too large side.
+    #[wasm_bindgen(js_name = setFrameSize)]
+    pub fn set_frame_size(&mut self, width: f64, height: f64) -> Result<(), JsError> {
+        let (w, h) = (to_index("width", width)?, to_index("height", height)?);
+        crate::image::check_frame_size(w, h).map_err(js_error)?;
+        self.rgba.resize(w * h * 4, 0);
+        self.size = (w, h);
+        Ok(())
+    }
+
+    /// Byte offset of the RGBA input buffer in `memory.buffer`.
+    #[wasm_bindgen(js_name = inputPtr)]
+    pub fn input_ptr(&mut self) -> usize {
+        self.rgba.as_ptr() as usize
+    }
+
+    /// Length of the RGBA input buffer in bytes.
+    #[wasm_bindgen(js_name = inputLen)]
+    pub fn input_len(&self) -> usize {
+        self.rgba.len()
+    }
+
+    /// The people in the frame in the input buffer, strongest first. Throws if no frame size was
+    /// set.
+    pub fn detect(&mut self) -> Result<JsValue, JsError> {
+        let t0 = self.clock.now_ms();
+        let view = RgbaView::new(&self.rgba, self.size.0, self.size.1).map_err(js_error)?;
+        self.gray.set_from_rgba(&view);
+        self.detector.detect(&self.gray, &mut self.found).map_err(js_error)?;
+        self.ms = self.clock.now_ms() - t0;
+        let poses: Vec<JsPose> = self.found.iter().map(JsPose::from).collect();
+        serde_wasm_bindgen::to_value(&poses).map_err(|e| JsError::new(&e.to_string()))
+    }
+
+    /// Copies `data` (`width * height * 4` RGBA bytes) into the input buffer and detects. Throws on
+    /// a size or length mismatch.
+    #[wasm_bindgen(js_name = detectRgba)]
+    pub fn detect_rgba(&mut self, data: &[u8], width: f64, height: f64) -> Result<JsValue, JsError> {
+        let (w, h) = (to_index("width", width)?, to_index("height", height)?);
+        RgbaView::new(data, w, h).map_err(js_error)?;
+        self.set_frame_size(width, height)?;
+        self.rgba.copy_from_slice(data);
+        self.detect()
+    }
+
+    /// Milliseconds the last `detect()` took (gray conversion, pyramid, histograms, scan).
+    #[wasm_bindgen(getter, js_name = lastMs)]
+    pub fn last_ms(&self) -> f64 {
+        self.ms
+    }
+
+    /// Windows classified in the last frame.
+    #[wasm_bindgen(getter)]
+    pub fn windows(&self) -> usize {
+        self.detector.windows.0
+    }
+
+    /// The skeleton's bones as pairs of keypoint indices, flattened: `[a0, b0, a1, b1, ...]`.
+    #[wasm_bindgen(js_name = skeletonEdges)]
+    pub fn skeleton_edges() -> Vec<u32> {
+        crate::skeleton::BONES.iter().flat_map(|(a, b)| [a.index() as u32, b.index() as u32]).collect()
+    }
+
+    /// The skeleton's joint names, in keypoint order.
+    #[wasm_bindgen(js_name = jointNames)]
+    pub fn joint_names() -> Vec<JsValue> {
+        JOINT_NAMES.iter().map(|n| JsValue::from_str(n)).collect()
     }
 }

@@ -6,7 +6,7 @@ use cascade_pose::gradient::{Binning, BinningOptions};
 use cascade_pose::hog::{BlockShape, IntegralHistogram};
 use cascade_pose::image::{GrayImage, RgbaView};
 use cascade_pose::wasm::FrameProcessor;
-use wasm_bindgen::JsValue;
+use wasm_bindgen::{JsCast, JsValue};
 use wasm_bindgen_test::*;
 
 wasm_bindgen_test_configure!(run_in_browser);
@@ -121,4 +121,35 @@ fn the_shipped_cascades_vote_in_the_browser_as_natively() {
         lines.push(votes.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(" "));
     }
     assert_eq!(lines.join("\n") + "\n", include_str!("golden/cascades-v1.votes"));
+}
+
+/// The JS detector: built from model bytes, fed through its own buffer, returning poses shaped like
+/// TF.js pose-detection's; bad models and options throw with a message.
+#[wasm_bindgen_test]
+fn the_pose_detector_returns_named_keypoints_and_rejects_bad_input() {
+    use cascade_pose::wasm::PoseDetector;
+    let blob = include_bytes!("../models/cascades-v1.bin");
+    let mut d = PoseDetector::new(blob, options(r#"{"cascades": 20, "filterCascades": 5, "stridePx": 16}"#)).unwrap();
+    let (w, h) = (200usize, 240usize);
+    let poses = d.detect_rgba(&frame(w, h, 10), w as f64, h as f64).unwrap();
+    let poses: js_sys::Array = poses.dyn_into().unwrap();
+    assert!(d.windows() > 0 && d.last_ms() >= 0.0);
+    for p in poses.iter() {
+        let keypoints: js_sys::Array = js_sys::Reflect::get(&p, &"keypoints".into()).unwrap().dyn_into().unwrap();
+        assert_eq!(keypoints.length(), 13);
+        let name = js_sys::Reflect::get(&keypoints.get(0), &"name".into()).unwrap();
+        assert_eq!(name.as_string().as_deref(), Some("head"));
+        let k3: js_sys::Array = js_sys::Reflect::get(&p, &"keypoints3D".into()).unwrap().dyn_into().unwrap();
+        assert_eq!(k3.length(), 13);
+        assert!(js_sys::Reflect::get(&p, &"box".into()).unwrap().is_object());
+    }
+    assert_eq!(PoseDetector::skeleton_edges().len() % 2, 0);
+    assert_eq!(PoseDetector::joint_names().len(), 13);
+    // A corrupt model, an unknown option and a bad value throw.
+    let mut bad = blob.to_vec();
+    bad[40] ^= 1;
+    assert!(PoseDetector::new(&bad, JsValue::UNDEFINED).is_err());
+    assert!(PoseDetector::new(blob, options(r#"{"stride": 8}"#)).is_err());
+    assert!(PoseDetector::new(blob, options(r#"{"cascades": 0}"#)).is_err());
+    assert!(d.detect_rgba(&[0; 10], 2.0, 2.0).is_err());
 }

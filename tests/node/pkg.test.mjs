@@ -77,3 +77,36 @@ test('the scalar and simd128 builds give identical glyphs', () => {
   assert.ok(results.simd128 && results.scalar, 'both builds ran');
   assert.deepEqual(results.simd128, results.scalar);
 });
+
+// The detector from model bytes, fed through its zero-copy buffer, as a page would use it; the same
+// poses from the scalar and simd128 builds.
+const detected = {};
+for (const [name, dir] of Object.entries(builds)) {
+  test(`${name}: PoseDetector gives poses with named keypoints from the shipped model`, async () => {
+    const { mod, memory } = await load(dir);
+    const model = readFileSync(fileURLToPath(new URL('models/cascades-v1.bin', root)));
+    const d = new mod.PoseDetector(new Uint8Array(model), { cascades: 20, filterCascades: 5, stridePx: 16 });
+    const [w, h] = [200, 240];
+    d.setFrameSize(w, h);
+    new Uint8Array(memory.buffer, d.inputPtr(), d.inputLen()).set(frame(w, h, 60));
+    const poses = d.detect();
+    assert.ok(Array.isArray(poses));
+    assert.ok(d.windows > 0 && d.lastMs >= 0);
+    for (const p of poses) {
+      assert.equal(p.keypoints.length, 13);
+      assert.equal(p.keypoints[0].name, 'head');
+      assert.equal(p.keypoints3D.length, 13);
+      assert.equal(p.box.length, 4);
+      assert.ok(p.score > 0 && p.score <= 1);
+    }
+    assert.deepEqual(mod.PoseDetector.jointNames().slice(0, 2), ['head', 'left_shoulder']);
+    assert.throws(() => new mod.PoseDetector(new Uint8Array(10), {}), /model/);
+    assert.throws(() => new mod.PoseDetector(new Uint8Array(model), { strideSize: 8 }), /unknown option `strideSize`/);
+    detected[name] = JSON.stringify(poses);
+    d.free();
+  });
+}
+
+test('the scalar and simd128 builds detect the same poses', () => {
+  assert.equal(detected.scalar, detected.simd128);
+});
