@@ -253,13 +253,10 @@ fn hard_negative_passes(
     let mining = MiningOptions::default();
     let measure =
         cascade_pose::detect::DetectOptions { cascades: 100, ..cascade_pose::detect::DetectOptions::default() };
-    let background_test = &tests[2].1;
-    let rejection = |t: &cascades::Trained| -> Result<f32, String> {
-        let hists = cascades::integrals(background_test, t.model.binning());
+    let metrics = |t: &cascades::Trained, set: &ClassSet| -> Result<cascades::Metrics, String> {
+        let hists = cascades::integrals(set, t.model.binning());
         let grid = TorusGrid::new(t.model.grid().0, t.model.grid().1).map_err(|e| e.to_string())?;
-        Ok(cascades::evaluate(&t.model, t.model.ensemble(), 100, background_test, &hists, &grid)
-            .map_err(|e| e.to_string())?
-            .no_vote)
+        cascades::evaluate(&t.model, t.model.ensemble(), 100, set, &hists, &grid).map_err(|e| e.to_string())
     };
     println!(
         "hard negatives: {} train and {} test background images; false positives per test image with 100 cascades:",
@@ -269,10 +266,13 @@ fn hard_negative_passes(
     for pass in 0..=passes {
         let t = Instant::now();
         let fp = false_positives(&trained.model, &test_images, &measure).map_err(|e| e.to_string())?;
-        let rejected = rejection(&trained)?;
+        let (people, background) = (metrics(&trained, &tests[0].1)?, metrics(&trained, &tests[2].1)?);
         println!(
-            "  pass {pass}: {fp:.2} false positives per test image, {:.1} % of held-out background windows without a vote ({:.1} s)",
-            100.0 * rejected,
+            "  pass {pass}: {fp:.2} false positives per test image; held-out background windows without a vote {:.1} %; \
+             rendered people with a vote {:.1} %, exact class {:.1} % ({:.1} s)",
+            100.0 * background.no_vote,
+            100.0 * (1.0 - people.no_vote),
+            100.0 * people.exact,
             t.elapsed().as_secs_f32()
         );
         if pass == passes {
