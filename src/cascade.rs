@@ -592,38 +592,34 @@ impl Cascades {
 
     /// The vote-weighted mean of the classes' mean 3D poses; `None` when no class has a vote.
     pub fn mean_pose_3d(&self, votes: &[u32]) -> Option<Pose3d> {
-        let total: u64 = votes.iter().map(|&v| u64::from(v)).sum();
-        if total == 0 {
-            return None;
-        }
-        let mut out = [[0.0f32; 3]; JOINT_COUNT];
-        for (c, &v) in self.classes.iter().zip(votes) {
-            let w = v as f32 / total as f32;
-            for (o, p) in out.iter_mut().zip(&c.pose_3d) {
-                for d in 0..3 {
-                    o[d] += w * p[d];
-                }
-            }
-        }
-        Some(out)
+        weighted_mean(self.classes.iter().map(|c| &c.pose_3d), votes)
     }
 }
 
-/// The vote-weighted mean of `classes`' mean 2D poses; `None` when no class has a vote.
-pub fn mean_pose_2d(classes: &[ClassInfo], votes: &[u32]) -> Option<Pose2d> {
+/// The mean of `poses` weighted by `votes`; `None` when no vote is cast.
+fn weighted_mean<'a, const D: usize>(
+    poses: impl Iterator<Item = &'a [[f32; D]; JOINT_COUNT]>,
+    votes: &[u32],
+) -> Option<[[f32; D]; JOINT_COUNT]> {
     let total: u64 = votes.iter().map(|&v| u64::from(v)).sum();
     if total == 0 {
         return None;
     }
-    let mut out = [[0.0f32; 2]; JOINT_COUNT];
-    for (c, &v) in classes.iter().zip(votes) {
+    let mut out = [[0.0f32; D]; JOINT_COUNT];
+    for (pose, &v) in poses.zip(votes) {
         let w = v as f32 / total as f32;
-        for (o, p) in out.iter_mut().zip(&c.pose_2d) {
-            o[0] += w * p[0];
-            o[1] += w * p[1];
+        for (o, p) in out.iter_mut().zip(pose) {
+            for (o, p) in o.iter_mut().zip(p) {
+                *o += w * p;
+            }
         }
     }
     Some(out)
+}
+
+/// The vote-weighted mean of `classes`' mean 2D poses; `None` when no class has a vote.
+pub fn mean_pose_2d(classes: &[ClassInfo], votes: &[u32]) -> Option<Pose2d> {
+    weighted_mean(classes.iter().map(|c| &c.pose_2d), votes)
 }
 
 /// Per joint, the vote-weighted standard deviation of `classes`' mean 2D positions around their

@@ -58,7 +58,7 @@ fn the_shipped_blob_gives_the_golden_votes_without_allocating() {
         return;
     }
     assert_eq!(text, GOLDEN, "votes differ from tests/golden/cascades-v1.votes");
-    // The figure's window gets votes; the votes are not all for one class.
+    // The figure's window gets votes.
     let first: Vec<u32> = GOLDEN.lines().next().unwrap().split(' ').map(|v| v.parse().unwrap()).collect();
     assert!(first.iter().sum::<u32>() > 0);
 }

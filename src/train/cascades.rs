@@ -12,10 +12,9 @@ use crate::cascade::{best_class, Cascades, ClassInfo, Ensemble, Rejector, Scratc
 use crate::error::{Error, Result};
 use crate::gradient::Binning;
 use crate::hog::IntegralHistogram;
-use crate::image::GrayImage;
 use crate::rng::Rng;
 use crate::skeleton::{Pose2d, JOINT_COUNT};
-use crate::train::classes::TorusGrid;
+use crate::train::classes::{summarise, Member, TorusGrid};
 use crate::train::dataset::{Source, TrainingSet, CROP_BYTES};
 use crate::train::datasets::{Dataset, Split};
 use crate::train::hierarchy::{self, Hierarchy, HierarchyOptions};
@@ -44,6 +43,21 @@ pub struct ClassSet {
     pub truth: Vec<Truth>,
     /// Per crop: the 3D pose, where known (rendered crops).
     pub pose_3d: Vec<Option<crate::cascade::Pose3d>>,
+}
+
+impl ClassSet {
+    /// Adds background windows (class [`BACKGROUND`], no joints, no 3D pose).
+    pub fn push_background(&mut self, crops: &LabelledCrops) {
+        for i in 0..crops.len() {
+            self.crops.push(crops.crop(i), BACKGROUND);
+            self.truth.push(Truth {
+                class: BACKGROUND,
+                joints: [[0.0; 2]; JOINT_COUNT],
+                labelled: [false; JOINT_COUNT],
+            });
+            self.pose_3d.push(None);
+        }
+    }
 }
 
 /// Which crops of the training set to take.
@@ -123,40 +137,23 @@ pub struct Trained {
 
 /// Mean poses and torus centres of the classes of `train`.
 pub fn class_infos(train: &ClassSet, grid: &TorusGrid) -> Vec<ClassInfo> {
-    let n = grid.len();
-    let mut sum2 = vec![[[0.0f64; 3]; JOINT_COUNT]; n];
-    let mut sum3 = vec![([[0.0f64; 3]; JOINT_COUNT], 0usize); n];
-    for (i, t) in train.truth.iter().enumerate().filter(|(_, t)| t.class != BACKGROUND) {
-        for ((s, joint), &labelled) in sum2[t.class].iter_mut().zip(&t.joints).zip(&t.labelled) {
-            if labelled {
-                s[0] += f64::from(joint[0]);
-                s[1] += f64::from(joint[1]);
-                s[2] += 1.0;
-            }
-        }
-        if let Some(p) = &train.pose_3d[i] {
-            let (s, k) = &mut sum3[t.class];
-            *k += 1;
-            for (s, joint) in s.iter_mut().zip(p) {
-                for (s, &v) in s.iter_mut().zip(joint) {
-                    *s += f64::from(v);
-                }
-            }
-        }
+    let mut members: Vec<Vec<Member<'_>>> = vec![Vec::new(); grid.len()];
+    for (t, p) in train.truth.iter().zip(&train.pose_3d).filter(|(t, _)| t.class != BACKGROUND) {
+        members[t.class].push(Member { joints: &t.joints, labelled: &t.labelled, pose_3d: p.as_ref(), torus: None });
     }
-    (0..n)
-        .map(|c| {
+    members
+        .iter()
+        .enumerate()
+        .map(|(c, m)| {
             let (mu, theta_rad) = grid.centre(c);
-            let pose_2d = sum2[c].map(|[x, y, k]| {
-                if k > 0.0 {
-                    [(x / k) as f32, (y / k) as f32]
-                } else {
-                    [WINDOW_WIDTH_PX as f32 / 2.0, WINDOW_HEIGHT_PX as f32 / 2.0]
-                }
-            });
-            let (s, k) = &sum3[c];
-            let pose_3d = s.map(|v| v.map(|x| if *k > 0 { (x / *k as f64) as f32 } else { 0.0 }));
-            ClassInfo { mu, theta_rad, pose_2d, pose_3d }
+            let summary = summarise(m);
+            let centre = [WINDOW_WIDTH_PX as f32 / 2.0, WINDOW_HEIGHT_PX as f32 / 2.0];
+            ClassInfo {
+                mu,
+                theta_rad,
+                pose_2d: summary.mean_2d.map(|j| j.unwrap_or(centre)),
+                pose_3d: summary.mean_3d.unwrap_or([[0.0; 3]; JOINT_COUNT]),
+            }
         })
         .collect()
 }
@@ -304,15 +301,8 @@ pub fn score(
 
 /// Integral histograms of every crop of `set` (for evaluating many ensembles on the same crops).
 pub fn integrals(set: &ClassSet, binning: &Binning) -> Vec<IntegralHistogram> {
-    (0..set.crops.len())
-        .map(|i| {
-            let mut h = IntegralHistogram::new(*binning);
-            if let Ok(img) = GrayImage::from_vec(WINDOW_WIDTH_PX, WINDOW_HEIGHT_PX, set.crops.crop(i).to_vec()) {
-                h.compute(&img);
-            }
-            h
-        })
-        .collect()
+    let all: Vec<usize> = (0..set.crops.len()).collect();
+    rejectors::integrals(&set.crops, &all, binning, 1)
 }
 
 /// The metrics of the first `count` cascades of `ensemble` of `model` on `set` (whose integral
@@ -516,12 +506,7 @@ pub(crate) mod tests {
             out
         };
         let mut with = set(20, 7);
-        let bg = noise(60, 8);
-        for i in 0..bg.crops.len() {
-            with.crops.push(bg.crops.crop(i), BACKGROUND);
-            with.truth.push(bg.truth[i].clone());
-            with.pose_3d.push(None);
-        }
+        with.push_background(&noise(60, 8).crops);
         let grid = options().grid;
         let (test_people, test_bg) = (set(6, 9), noise(24, 10));
         let rate = |trained: &Trained, s: &ClassSet| {

@@ -255,8 +255,13 @@ pub fn select(
     Ok(out)
 }
 
-/// The integral histograms of `members`, computed on `threads` threads.
-fn integrals(crops: &LabelledCrops, members: &[usize], binning: &Binning, threads: usize) -> Vec<IntegralHistogram> {
+/// The integral histograms of the crops `members`, computed on `threads` threads.
+pub(crate) fn integrals(
+    crops: &LabelledCrops,
+    members: &[usize],
+    binning: &Binning,
+    threads: usize,
+) -> Vec<IntegralHistogram> {
     let chunk = members.len().div_ceil(threads).max(1);
     std::thread::scope(|s| {
         let handles: Vec<_> = members

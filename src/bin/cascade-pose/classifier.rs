@@ -159,12 +159,7 @@ pub fn train_cascades(args: &[String]) -> Result<(), String> {
     let (sources, set) = data.build()?;
     let mut train = class_set(&set, &options.grid, Split::Train, Group::All);
     if options.rejectors.max_background > 0 {
-        let background = class_set(&set, &options.grid, Split::Train, Group::Background);
-        for i in 0..background.crops.len() {
-            train.crops.push(background.crops.crop(i), background.crops.classes[i]);
-            train.truth.push(background.truth[i].clone());
-            train.pose_3d.push(None);
-        }
+        train.push_background(&class_set(&set, &options.grid, Split::Train, Group::Background).crops);
     }
     let tests = test_sets(&set, &options.grid);
     println!(
@@ -280,15 +275,7 @@ fn hard_negative_passes(
         }
         let t = Instant::now();
         let mined = mine(&trained.model, &train_images, &mining).map_err(|e| e.to_string())?;
-        for i in 0..mined.crops.len() {
-            train.crops.push(mined.crops.crop(i), mined.crops.classes[i]);
-            train.truth.push(cascades::Truth {
-                class: cascade_pose::train::rejectors::BACKGROUND,
-                joints: [[0.0; 2]; 13],
-                labelled: [false; 13],
-            });
-            train.pose_3d.push(None);
-        }
+        train.push_background(&mined.crops);
         options.rejectors.max_background += mined.crops.len();
         println!(
             "  mined {} false detections in {} windows of {} images, kept {} ({:.1} s); retraining with up to {} background windows a node",
