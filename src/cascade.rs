@@ -82,6 +82,8 @@ pub struct Tree {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Cascades {
     binning: Binning,
+    /// The histogram grid its blocks lie on, in pixels ([`IntegralHistogram::with_grid`]).
+    hist_grid_px: usize,
     grid: (usize, usize),
     classes: Vec<ClassInfo>,
     tree: Tree,
@@ -298,6 +300,7 @@ impl Cascades {
         }
         let model = Self {
             binning,
+            hist_grid_px: 1,
             grid,
             classes,
             tree,
@@ -309,6 +312,47 @@ impl Cascades {
         };
         model.check_ensemble(&ensemble)?;
         Ok(Self { ensemble, ..model })
+    }
+
+    /// The same model read from histograms on a grid of `grid_px` pixels (1 by default: every
+    /// pixel corner), which every rejector's block must lie on (corner and cells at multiples of
+    /// `grid_px`, [`BlockShape::on_grid`]).
+    ///
+    /// # Errors
+    /// [`Error::InvalidOption`] for a grid outside 1..=16, [`Error::Malformed`] naming the first
+    /// rejector off the grid.
+    pub fn with_hist_grid(self, grid_px: usize) -> Result<Self> {
+        IntegralHistogram::with_grid(self.binning, grid_px)?;
+        for (b, pool) in self.pools.iter().enumerate() {
+            if let Some(i) =
+                pool.iter().position(|r| r.x % grid_px != 0 || r.y % grid_px != 0 || !r.shape.on_grid(grid_px))
+            {
+                let r = &pool[i];
+                return Err(Error::Malformed {
+                    reason: format!(
+                        "rejector {i} of branch {b}: a {}x{} block of {} cells at ({}, {}) is off the {grid_px} px grid",
+                        r.shape.width_px(),
+                        r.shape.height_px(),
+                        r.shape.cells(),
+                        r.x,
+                        r.y
+                    ),
+                });
+            }
+        }
+        Ok(Self { hist_grid_px: grid_px, ..self })
+    }
+
+    /// The histogram grid the model reads, in pixels.
+    pub fn hist_grid_px(&self) -> usize {
+        self.hist_grid_px
+    }
+
+    /// An empty integral histogram of the binning and grid this model reads.
+    pub fn histogram(&self) -> IntegralHistogram {
+        // The grid was validated by `with_hist_grid`.
+        IntegralHistogram::with_grid(self.binning, self.hist_grid_px)
+            .unwrap_or_else(|_| IntegralHistogram::new(self.binning))
     }
 
     fn same_tree(&self, ensemble: &Ensemble) -> Result<()> {
@@ -505,6 +549,13 @@ impl Cascades {
                 expected: "the binning the model was trained with",
             });
         }
+        if hist.grid() != self.hist_grid_px {
+            return Err(Error::InvalidOption {
+                name: "histogram grid",
+                value: format!("{} px", hist.grid()),
+                expected: "the grid the model reads (Cascades::histogram)",
+            });
+        }
         if x + WINDOW_WIDTH_PX > hist.width() || y + WINDOW_HEIGHT_PX > hist.height() {
             return Err(Error::BlockOutside {
                 x,
@@ -573,11 +624,8 @@ impl Cascades {
             return Ok(scratch.memo_accept[id]);
         }
         let r = &self.pools[branch][pick];
-        let len = r.weights.len();
-        let h = &mut scratch.descriptor[..len];
-        hist.block(x + r.x, y + r.y, &r.shape, h)?;
-        let f: f32 = r.weights.iter().zip(h.iter()).map(|(w, v)| w * v).sum();
-        let accept = f >= r.cut;
+        let h = &mut scratch.descriptor[..r.weights.len()];
+        let accept = hist.block_dot(x + r.x, y + r.y, &r.shape, &r.weights, h)? >= r.cut;
         scratch.memo_generation[id] = scratch.generation;
         scratch.memo_accept[id] = accept;
         scratch.evaluated += 1;

@@ -15,6 +15,13 @@
 //! overflow, but the difference of the four corners is exact for any rectangle up to
 //! [`MAX_RECT_AREA_PX`] pixels. Spatial interpolation between cells (as in Dalal & Triggs) cannot be
 //! done with integral histograms; each pixel votes only into its own cell.
+//!
+//! **Cell grids.** With a grid of `s` px ([`IntegralHistogram::with_grid`]) the table holds one corner
+//! per `s x s` pixel square instead of one per pixel: every rectangle then starts and ends on
+//! multiples of `s`, and the table is `s²` times smaller. Its sums are the same as those of the
+//! per-pixel table for every aligned rectangle. The detector's models use a 4 px grid (a 640x480
+//! table is then 1.2 MB instead of 20 MB, which is what makes a frame's histograms and the
+//! rejectors' reads cheap); the ch. 6 classifier `cascades-v1` uses the per-pixel table (`s` = 1).
 
 use crate::error::{Error, Result};
 use crate::gradient::{self, Binning, Vote, MAX_RECT_AREA_PX, VOTE_SCALE};
@@ -24,9 +31,11 @@ use crate::image::GrayImage;
 #[derive(Debug, Clone)]
 pub struct IntegralHistogram {
     binning: Binning,
+    /// The grid: corners every `grid` px.
+    grid: usize,
     width: usize,
     height: usize,
-    /// (height + 1) rows of (width + 1) corners of `stride` bins each.
+    /// (height / grid + 1) rows of (width / grid + 1) corners of `stride` bins each.
     data: Vec<u32>,
     votes: Vec<Vote>,
     row_buf: Vec<u32>,
@@ -35,7 +44,21 @@ pub struct IntegralHistogram {
 impl IntegralHistogram {
     /// An empty histogram for `binning`; call [`IntegralHistogram::compute`] to fill it.
     pub fn new(binning: Binning) -> Self {
-        Self { binning, width: 0, height: 0, data: Vec::new(), votes: Vec::new(), row_buf: Vec::new() }
+        Self { binning, grid: 1, width: 0, height: 0, data: Vec::new(), votes: Vec::new(), row_buf: Vec::new() }
+    }
+
+    /// An empty histogram for `binning` on a grid of `grid_px` pixels (see the module docs).
+    ///
+    /// # Errors
+    /// [`Error::InvalidOption`] for a grid outside 1..=[`MAX_GRID_PX`].
+    pub fn with_grid(binning: Binning, grid_px: usize) -> Result<Self> {
+        check_grid(grid_px)?;
+        Ok(Self { grid: grid_px, ..Self::new(binning) })
+    }
+
+    /// The grid in pixels (1: every pixel corner).
+    pub fn grid(&self) -> usize {
+        self.grid
     }
 
     /// The binning the histogram uses.
@@ -59,66 +82,87 @@ impl IntegralHistogram {
         &self.data
     }
 
-    /// Computes gradients, votes and the integral histogram of `img`.
+    /// Computes gradients, votes and the integral histogram of `img`. On a grid of `s` px, the
+    /// pixels right of the last whole column of cells and below the last whole row are left out.
     ///
     /// # Allocations
     /// Only when `img` is larger than any image before it.
     pub fn compute(&mut self, img: &GrayImage) {
         let (w, h) = (img.width(), img.height());
+        let s = self.grid;
+        let (cols, rows) = (w / s, h / s);
         let stride = self.binning.stride();
-        let row_len = (w + 1) * stride;
+        let row_len = (cols + 1) * stride;
         self.width = w;
         self.height = h;
-        self.data.resize((h + 1) * row_len, 0);
+        self.data.resize((rows + 1) * row_len, 0);
         self.votes.resize(w, Vote::default());
-        self.row_buf.resize(w * stride, 0);
+        self.row_buf.resize(cols * stride, 0);
         self.data[..row_len].fill(0);
         let bins = self.binning.bins() as u32;
-        for y in 0..h {
-            // The row length matches by construction, so this cannot fail.
-            if gradient::row_votes(img, y, &self.binning, &mut self.votes).is_err() {
-                return;
+        for r in 0..rows {
+            self.row_buf.fill(0);
+            for y in r * s..(r + 1) * s {
+                // The row length matches by construction, so this cannot fail.
+                if gradient::row_votes(img, y, &self.binning, &mut self.votes).is_err() {
+                    return;
+                }
+                scatter_votes(&self.votes[..cols * s], bins, stride, s, &mut self.row_buf);
             }
-            let (done, rest) = self.data.split_at_mut((y + 1) * row_len);
-            let prev = &done[y * row_len..];
+            let (done, rest) = self.data.split_at_mut((r + 1) * row_len);
+            let prev = &done[r * row_len..];
             let cur = &mut rest[..row_len];
             cur[..stride].fill(0);
-            accumulate_row(&self.votes, bins, stride, &mut self.row_buf, &prev[stride..], &mut cur[stride..]);
+            prefix_row(stride, &self.row_buf, &prev[stride..], &mut cur[stride..]);
         }
     }
 
+    /// The corner vector at grid corner (cx, cy) (in grid units).
+    #[inline(always)]
+    fn corner(&self, cx: usize, cy: usize) -> &[u32] {
+        let stride = self.binning.stride();
+        let row_len = (self.width / self.grid + 1) * stride;
+        &self.data[cy * row_len + cx * stride..][..stride]
+    }
+
     /// Adds the histogram of the rectangle [x0, x1) x [y0, y1) to `out[..bins]`, in gray levels of
-    /// gradient magnitude. The rectangle must lie inside the image and be at most
+    /// gradient magnitude. The rectangle must lie inside the image, on the grid, and be at most
     /// [`MAX_RECT_AREA_PX`] pixels (callers validate; see [`BlockShape`]).
     fn add_rect(&self, x0: usize, y0: usize, x1: usize, y1: usize, out: &mut [f32]) {
-        let stride = self.binning.stride();
-        let row_len = (self.width + 1) * stride;
-        let a = &self.data[y0 * row_len + x0 * stride..][..stride];
-        let b = &self.data[y0 * row_len + x1 * stride..][..stride];
-        let c = &self.data[y1 * row_len + x0 * stride..][..stride];
-        let d = &self.data[y1 * row_len + x1 * stride..][..stride];
+        let s = self.grid;
+        let (a, b) = (self.corner(x0 / s, y0 / s), self.corner(x1 / s, y0 / s));
+        let (c, d) = (self.corner(x0 / s, y1 / s), self.corner(x1 / s, y1 / s));
         for (k, o) in out.iter_mut().enumerate() {
             let units = d[k].wrapping_sub(b[k]).wrapping_sub(c[k]).wrapping_add(a[k]);
             *o += units as f32 / VOTE_SCALE;
         }
     }
 
+    /// Whether the rectangle [x0, x1) x [y0, y1) is non-empty, inside the image's whole cells, and
+    /// on the grid.
+    fn fits(&self, x0: usize, y0: usize, x1: usize, y1: usize) -> bool {
+        let s = self.grid;
+        x0 < x1
+            && y0 < y1
+            && x1 <= self.width / s * s
+            && y1 <= self.height / s * s
+            && [x0, y0, x1, y1].iter().all(|v| v % s == 0)
+    }
+
+    fn outside(&self, x: usize, y: usize, width: usize, height: usize) -> Error {
+        Error::BlockOutside { x, y, width, height, image_width: self.width, image_height: self.height }
+    }
+
     /// The histogram of the rectangle [x0, x1) x [y0, y1), in gray levels of gradient magnitude per
     /// bin, written to `out` (length `bins`).
     ///
     /// # Errors
-    /// [`Error::BlockOutside`] if the rectangle is empty or leaves the image, [`Error::InvalidOption`]
-    /// if it is larger than [`MAX_RECT_AREA_PX`], [`Error::OutputLength`] for a wrong `out`.
+    /// [`Error::BlockOutside`] if the rectangle is empty, leaves the image or is off the grid,
+    /// [`Error::InvalidOption`] if it is larger than [`MAX_RECT_AREA_PX`], [`Error::OutputLength`]
+    /// for a wrong `out`.
     pub fn rect(&self, x0: usize, y0: usize, x1: usize, y1: usize, out: &mut [f32]) -> Result<()> {
-        if x0 >= x1 || y0 >= y1 || x1 > self.width || y1 > self.height {
-            return Err(Error::BlockOutside {
-                x: x0,
-                y: y0,
-                width: x1.saturating_sub(x0),
-                height: y1.saturating_sub(y0),
-                image_width: self.width,
-                image_height: self.height,
-            });
+        if !self.fits(x0, y0, x1, y1) {
+            return Err(self.outside(x0, y0, x1.saturating_sub(x0), y1.saturating_sub(y0)));
         }
         if (x1 - x0) * (y1 - y0) > MAX_RECT_AREA_PX {
             return Err(Error::InvalidOption {
@@ -139,12 +183,21 @@ impl IntegralHistogram {
         Ok(())
     }
 
+    /// Checks that the block of `shape` at (x, y) is inside the image and on the grid.
+    fn check_block(&self, x: usize, y: usize, shape: &BlockShape) -> Result<()> {
+        if !shape.on_grid(self.grid) || !self.fits(x, y, x + shape.width_px, y + shape.height_px) {
+            return Err(self.outside(x, y, shape.width_px, shape.height_px));
+        }
+        Ok(())
+    }
+
     /// The HOG descriptor of the block of `shape` whose top-left corner is at pixel (x, y): the
     /// histograms of its `cells x cells` cells, cells row-major and bins innermost, normalised
     /// together with L2-Hys (L2 norm, clip at [`L2_HYS_CLIP`], renormalise).
     ///
     /// # Errors
-    /// [`Error::BlockOutside`] if the block leaves the image, [`Error::OutputLength`] if
+    /// [`Error::BlockOutside`] if the block leaves the image or is off the grid
+    /// ([`BlockShape::on_grid`]), [`Error::OutputLength`] if
     /// `out.len() != shape.descriptor_len(bins)`.
     pub fn block(&self, x: usize, y: usize, shape: &BlockShape, out: &mut [f32]) -> Result<()> {
         let bins = self.binning.bins();
@@ -152,29 +205,71 @@ impl IntegralHistogram {
         if out.len() != expected {
             return Err(Error::OutputLength { what: "HOG block descriptor", expected, actual: out.len() });
         }
-        if x + shape.width_px > self.width || y + shape.height_px > self.height {
-            return Err(Error::BlockOutside {
-                x,
-                y,
-                width: shape.width_px,
-                height: shape.height_px,
-                image_width: self.width,
-                image_height: self.height,
-            });
-        }
-        out.fill(0.0);
-        let c = shape.cells;
-        for cy in 0..c {
-            let y0 = y + cy * shape.height_px / c;
-            let y1 = y + (cy + 1) * shape.height_px / c;
-            for cx in 0..c {
-                let x0 = x + cx * shape.width_px / c;
-                let x1 = x + (cx + 1) * shape.width_px / c;
-                self.add_rect(x0, y0, x1, y1, &mut out[(cy * c + cx) * bins..][..bins]);
-            }
-        }
+        self.check_block(x, y, shape)?;
+        self.raw_block(x, y, shape, out);
+        out.iter_mut().for_each(|v| *v /= VOTE_SCALE);
         l2_hys(out);
         Ok(())
+    }
+
+    /// The cell histograms of a checked block in vote units (not divided by [`VOTE_SCALE`]).
+    /// Neighbouring cells share corners, so the (cells + 1)² corners are located once.
+    #[inline(always)]
+    fn raw_block(&self, x: usize, y: usize, shape: &BlockShape, out: &mut [f32]) {
+        let bins = self.binning.bins();
+        let stride = self.binning.stride();
+        let s = self.grid;
+        let row_len = (self.width / s + 1) * stride;
+        let c = shape.cells;
+        let (mut xs, mut ys) = ([0usize; 5], [0usize; 5]);
+        for j in 0..=c {
+            xs[j] = (x + j * shape.width_px / c) / s * stride;
+            ys[j] = (y + j * shape.height_px / c) / s * row_len;
+        }
+        for cy in 0..c {
+            for cx in 0..c {
+                let a = &self.data[ys[cy] + xs[cx]..][..bins];
+                let b = &self.data[ys[cy] + xs[cx + 1]..][..bins];
+                let cc = &self.data[ys[cy + 1] + xs[cx]..][..bins];
+                let d = &self.data[ys[cy + 1] + xs[cx + 1]..][..bins];
+                let o = &mut out[(cy * c + cx) * bins..][..bins];
+                for k in 0..bins {
+                    o[k] = d[k].wrapping_sub(b[k]).wrapping_sub(cc[k]).wrapping_add(a[k]) as f32;
+                }
+            }
+        }
+    }
+
+    /// `weights · block(x, y, shape)`: a linear rejector's response, without writing the normalised
+    /// descriptor. Equal to the dot product with [`IntegralHistogram::block`]'s descriptor up to
+    /// float rounding; `buf` holds the raw cell histograms (length `shape.descriptor_len(bins)`,
+    /// like `weights`).
+    ///
+    /// # Errors
+    /// As [`IntegralHistogram::block`], for `buf` and for `weights`.
+    pub fn block_dot(&self, x: usize, y: usize, shape: &BlockShape, weights: &[f32], buf: &mut [f32]) -> Result<f32> {
+        let expected = shape.descriptor_len(self.binning.bins());
+        if buf.len() != expected || weights.len() != expected {
+            let actual = if buf.len() != expected { buf.len() } else { weights.len() };
+            return Err(Error::OutputLength { what: "HOG block weights", expected, actual });
+        }
+        self.check_block(x, y, shape)?;
+        self.raw_block(x, y, shape, buf);
+        // L2-Hys folded into the dot product: u = v / n, clipped; the clipped vector is rescaled
+        // to |u| = |v| / n, so w·desc = (w·clip(u)) · sqrt(|u|² / |clip(u)|²).
+        // In vote units, so ε is too.
+        let sq: f32 = buf.iter().map(|v| v * v).sum();
+        let eps = L2_HYS_EPS * VOTE_SCALE;
+        let n = (sq + eps * eps).sqrt();
+        let inv = 1.0 / n;
+        let (mut dot, mut after) = (0.0f32, 0.0f32);
+        for (v, w) in buf.iter().zip(weights) {
+            let u = (v * inv).min(L2_HYS_CLIP);
+            after += u * u;
+            dot += w * u;
+        }
+        let before = sq * inv * inv;
+        Ok(if after > 0.0 { dot * (before / after).sqrt() } else { 0.0 })
     }
 
     /// Per-cell histograms over a grid of `cell_px`-pixel square cells covering the image from its
@@ -183,11 +278,16 @@ impl IntegralHistogram {
     /// (columns, rows).
     ///
     /// # Errors
-    /// [`Error::InvalidOption`] for a cell size of 0 or with more than [`MAX_RECT_AREA_PX`] pixels;
-    /// [`Error::OutputLength`] if `out.len()` is not columns * rows * bins.
+    /// [`Error::InvalidOption`] for a cell size of 0, not a multiple of the histogram's grid, or
+    /// with more than [`MAX_RECT_AREA_PX`] pixels; [`Error::OutputLength`] if `out.len()` is not
+    /// columns * rows * bins.
     pub fn cell_grid(&self, cell_px: usize, out: &mut [f32]) -> Result<(usize, usize)> {
-        if cell_px == 0 || cell_px * cell_px > MAX_RECT_AREA_PX {
-            return Err(Error::InvalidOption { name: "cell_px", value: cell_px.to_string(), expected: "1..=107 px" });
+        if cell_px == 0 || cell_px % self.grid != 0 || cell_px * cell_px > MAX_RECT_AREA_PX {
+            return Err(Error::InvalidOption {
+                name: "cell_px",
+                value: cell_px.to_string(),
+                expected: "1..=107 px, a multiple of the histogram's grid",
+            });
         }
         let (cols, rows) = (self.width / cell_px, self.height / cell_px);
         let bins = self.binning.bins();
@@ -205,29 +305,43 @@ impl IntegralHistogram {
     }
 }
 
-/// Adds one row of votes into the integral table: `cur[x] = prev[x] + Σ_{x' ≤ x} votes(x')`, per bin,
-/// with `stride` bins per corner (both slices start at corner x = 1). Two passes: the votes are
-/// scattered into the zeroed `row_buf` (one `stride` slot per pixel), then a running sum over it is
-/// added to the row above. Keeping the scatter out of the running sum lets the sum live in
-/// registers (scattering into it directly stalls every pixel on store-to-load forwarding).
-fn accumulate_row(votes: &[Vote], bins: u32, stride: usize, row_buf: &mut [u32], prev: &[u32], cur: &mut [u32]) {
-    scatter_votes(votes, bins, stride, row_buf);
+/// The largest grid accepted, in pixels.
+pub const MAX_GRID_PX: usize = 16;
+
+fn check_grid(grid_px: usize) -> Result<()> {
+    if !(1..=MAX_GRID_PX).contains(&grid_px) {
+        return Err(Error::InvalidOption {
+            name: "grid_px",
+            value: grid_px.to_string(),
+            expected: "a histogram grid of 1..=16 px",
+        });
+    }
+    Ok(())
+}
+
+/// Adds `votes` into the zeroed-per-row `row_buf`: pixel x into cell slot x / `grid` (one `stride`
+/// slot per cell).
+fn scatter_votes(votes: &[Vote], bins: u32, stride: usize, grid: usize, row_buf: &mut [u32]) {
+    for (cell, slot) in votes.chunks_exact(grid).zip(row_buf.chunks_exact_mut(stride)) {
+        for v in cell {
+            // Bins come from `Binning::vote`, so both indices are below `bins <= stride`.
+            let b0 = v.bin as usize;
+            let b1 = if v.bin + 1 == bins { 0 } else { b0 + 1 };
+            slot[b0] = slot[b0].wrapping_add(v.w0);
+            slot[b1] = slot[b1].wrapping_add(v.w1);
+        }
+    }
+}
+
+/// Adds one row of cell votes into the integral table: `cur[x] = prev[x] + Σ_{x' ≤ x} row_buf(x')`,
+/// per bin, with `stride` bins per corner (both slices start at corner x = 1). Keeping the scatter
+/// out of the running sum lets the sum live in registers (scattering into it directly stalls every
+/// pixel on store-to-load forwarding).
+fn prefix_row(stride: usize, row_buf: &[u32], prev: &[u32], cur: &mut [u32]) {
     #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
     simd::prefix_row(stride, row_buf, prev, cur);
     #[cfg(not(all(target_arch = "wasm32", target_feature = "simd128")))]
     prefix_row_scalar(stride, row_buf, prev, cur);
-}
-
-/// Zeroes `row_buf` and adds every pixel's two weighted votes into its slot.
-fn scatter_votes(votes: &[Vote], bins: u32, stride: usize, row_buf: &mut [u32]) {
-    row_buf.fill(0);
-    for (v, slot) in votes.iter().zip(row_buf.chunks_exact_mut(stride)) {
-        // Bins come from `Binning::vote`, so both indices are below `bins <= stride`.
-        let b0 = v.bin as usize;
-        let b1 = if v.bin + 1 == bins { 0 } else { b0 + 1 };
-        slot[b0] = slot[b0].wrapping_add(v.w0);
-        slot[b1] = slot[b1].wrapping_add(v.w1);
-    }
 }
 
 /// The scalar running sum, dispatched on the stride so that the per-pixel loop works on fixed-size
@@ -405,6 +519,22 @@ impl BlockShape {
                 })
             })
         })
+    }
+
+    /// The members of Ψ whose cells all start and end on a grid of `grid_px` pixels, so that a
+    /// histogram on that grid can read them ([`IntegralHistogram::with_grid`]). On the 4 px grid
+    /// of the detector's models that is 11 of the 18: every 2x2 block but the 24x12 one, and the
+    /// 3x3 blocks of width 24.
+    pub fn thesis_space_on_grid(grid_px: usize) -> impl Iterator<Item = BlockShape> {
+        Self::thesis_space().filter(move |s| s.on_grid(grid_px))
+    }
+
+    /// Whether every cell boundary of the block (placed at a multiple of `grid_px`) falls on a
+    /// multiple of `grid_px`.
+    pub fn on_grid(&self, grid_px: usize) -> bool {
+        let c = self.cells;
+        grid_px > 0
+            && (0..=c).all(|j| (j * self.width_px / c) % grid_px == 0 && (j * self.height_px / c) % grid_px == 0)
     }
 
     /// Width in pixels.
@@ -651,7 +781,7 @@ mod tests {
                 gradient::row_votes_scalar(&img, y, &b, &mut votes).unwrap();
                 let (done, rest) = table.split_at_mut((y + 1) * row_len);
                 let mut buf = vec![0u32; 37 * stride];
-                scatter_votes(&votes, b.bins() as u32, stride, &mut buf);
+                scatter_votes(&votes, b.bins() as u32, stride, 1, &mut buf);
                 prefix_row_scalar(stride, &buf, &done[y * row_len + stride..], &mut rest[stride..row_len]);
             }
             assert_eq!(ih.data(), &table[..]);
@@ -668,6 +798,69 @@ mod tests {
         let mut r = [0.0; 9];
         ih.rect(16, 8, 24, 16, &mut r).unwrap();
         assert_eq!(&grid[(6 + 2) * 9..][..9], &r);
+    }
+
+    #[test]
+    fn a_grid_table_sums_aligned_rectangles_like_the_pixel_table() {
+        // 50x34 on a 4 px grid: 12 x 8 whole cells, the last 2 columns and rows left out.
+        let img = noise(50, 34, 9);
+        let b = binning(9, false);
+        let mut fine = IntegralHistogram::new(b);
+        fine.compute(&img);
+        let mut coarse = IntegralHistogram::with_grid(b, 4).unwrap();
+        coarse.compute(&img);
+        assert_eq!((coarse.grid(), coarse.data().len()), (4, 13 * 9 * b.stride()));
+        let (mut a, mut c) = ([0.0; 9], [0.0; 9]);
+        for (x0, y0, x1, y1) in [(0, 0, 48, 32), (4, 8, 12, 28), (44, 28, 48, 32), (20, 0, 24, 4)] {
+            fine.rect(x0, y0, x1, y1, &mut a).unwrap();
+            coarse.rect(x0, y0, x1, y1, &mut c).unwrap();
+            assert_eq!(a, c, "({x0}, {y0}, {x1}, {y1})");
+        }
+        // Off the grid, or into the left-out strip: errors.
+        for (x0, y0, x1, y1) in [(2, 0, 8, 8), (0, 0, 8, 6), (0, 0, 50, 8), (0, 0, 8, 34)] {
+            assert!(matches!(coarse.rect(x0, y0, x1, y1, &mut c), Err(Error::BlockOutside { .. })));
+        }
+        let shape =
+            BlockShape::from_options(&BlockShapeOptions { width_px: 16, cells: 3, aspect: BlockAspect::Square })
+                .unwrap();
+        let mut d = vec![0.0; 81];
+        assert!(!shape.on_grid(4) && shape.on_grid(1));
+        assert!(coarse.block(0, 0, &shape, &mut d).is_err());
+        assert!(fine.block(0, 0, &shape, &mut d).is_ok());
+        let mut cells = vec![0.0; 6 * 4 * 9];
+        assert_eq!(coarse.cell_grid(8, &mut cells).unwrap(), (6, 4));
+        assert!(coarse.cell_grid(6, &mut cells).is_err());
+        assert!(IntegralHistogram::with_grid(b, 0).is_err() && IntegralHistogram::with_grid(b, 17).is_err());
+        assert_eq!(BlockShape::thesis_space_on_grid(4).count(), 11);
+        assert_eq!(BlockShape::thesis_space_on_grid(1).count(), 18);
+    }
+
+    #[test]
+    fn block_dot_is_the_dot_product_with_the_descriptor() {
+        let img = noise(96, 160, 4);
+        let b = binning(9, false);
+        for grid in [1, 4] {
+            let mut ih = IntegralHistogram::with_grid(b, grid).unwrap();
+            ih.compute(&img);
+            for (k, shape) in BlockShape::thesis_space_on_grid(grid).enumerate() {
+                let len = shape.descriptor_len(9);
+                let weights: Vec<f32> = (0..len).map(|i| ((i * 7 + k) % 11) as f32 / 5.0 - 1.0).collect();
+                let (mut d, mut buf) = (vec![0.0; len], vec![0.0; len]);
+                let (x, y) = (8 * (k % 5), 8 * (k % 12));
+                ih.block(x, y, &shape, &mut d).unwrap();
+                let want: f32 = d.iter().zip(&weights).map(|(a, b)| a * b).sum();
+                let got = ih.block_dot(x, y, &shape, &weights, &mut buf).unwrap();
+                assert!((want - got).abs() < 1e-5, "{shape:?} at ({x}, {y}): {want} vs {got}");
+            }
+            // A flat image gives zero, and bad buffers are errors.
+            let mut flat = IntegralHistogram::with_grid(b, grid).unwrap();
+            flat.compute(&GrayImage::from_vec(32, 32, vec![7; 1024]).unwrap());
+            let shape = BlockShape::thesis_space_on_grid(grid).next().unwrap();
+            let mut buf = vec![0.0; shape.descriptor_len(9)];
+            assert_eq!(flat.block_dot(0, 0, &shape, &buf.clone(), &mut buf).unwrap(), 0.0);
+            assert!(flat.block_dot(0, 0, &shape, &[1.0], &mut buf).is_err());
+            assert!(flat.block_dot(24, 0, &shape, &buf.clone(), &mut buf).is_err());
+        }
     }
 }
 

@@ -11,7 +11,6 @@ mod scene;
 mod support;
 
 use cascade_pose::cascade::Scratch;
-use cascade_pose::hog::IntegralHistogram;
 use cascade_pose::image::GrayImage;
 use cascade_pose::model::cascades::from_bytes;
 use support::allocations;
@@ -36,7 +35,7 @@ fn the_shipped_blob_gives_the_golden_votes_without_allocating() {
     let m = from_bytes(BLOB).unwrap();
     let (w, h) = scene::SCENE;
     let img = GrayImage::from_vec(w, h, scene::scene()).unwrap();
-    let mut hist = IntegralHistogram::new(*m.binning());
+    let mut hist = m.histogram();
     hist.compute(&img);
     let mut scratch = Scratch::default();
     m.classify(&hist, 0, 0, 300, &mut scratch).unwrap();

@@ -112,7 +112,7 @@ fn the_shipped_cascades_vote_in_the_browser_as_natively() {
     let m = cascade_pose::model::cascades::from_bytes(include_bytes!("../models/cascades-v1.bin")).unwrap();
     let (w, h) = scene::SCENE;
     let img = GrayImage::from_vec(w, h, scene::scene()).unwrap();
-    let mut hist = IntegralHistogram::new(*m.binning());
+    let mut hist = m.histogram();
     hist.compute(&img);
     let mut scratch = Scratch::default();
     let mut lines = Vec::new();

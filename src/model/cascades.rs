@@ -7,7 +7,8 @@
 //!  tag   content
 //!  ────  ─────────────────────────────────────────────────────────────────────────────────────────
 //!  HEAD  u32 classes, u32 torus views, u32 torus phases (0, 0 when the classes are no grid),
-//!        u8 HOG bins, u8 signed (0/1), u16 zero, u32 tree nodes
+//!        u8 HOG bins, u8 signed (0/1), u16 histogram grid in px (0 for 1: per-pixel corners, as in
+//!        cascades-v1), u32 tree nodes
 //!  CLAS  per class 67 finite f32: µ, θ (rad), 13 x (x, y) mean 2D pose in window px,
 //!        13 x (x, y, z) mean 3D pose in metres
 //!  TREE  per node: u32 child count, then that many u32 child node indices
@@ -60,7 +61,7 @@ pub fn to_bytes(model: &Cascades) -> Result<Vec<u8>> {
         .put_u32(model.grid().1 as u32)
         .put_u8(model.binning().bins() as u8)
         .put_u8(u8::from(model.binning().signed()))
-        .put_u16(0)
+        .put_u16(if model.hist_grid_px() == 1 { 0 } else { model.hist_grid_px() as u16 })
         .put_u32(nodes as u32);
     let mut clas = Writer::new();
     for c in model.classes() {
@@ -132,9 +133,12 @@ pub fn from_bytes(bytes: &[u8]) -> Result<Cascades> {
         1 => true,
         v => return Err(malformed(format!("signed flag {v}, expected 0 or 1"))),
     };
-    if head.u16("reserved")? != 0 {
-        return Err(malformed("reserved HEAD field is not zero".into()));
-    }
+    // 1 is written as 0 (the one encoding: blobs from before the field read as they did).
+    let hist_grid = match head.u16("histogram grid")? {
+        0 => 1,
+        1 => return Err(malformed("histogram grid 1 is written as 0".into())),
+        g => usize::from(g),
+    };
     let nodes = head.count("tree nodes", MAX_NODES)?;
     head.finish()?;
     let binning =
@@ -246,7 +250,7 @@ pub fn from_bytes(bytes: &[u8]) -> Result<Cascades> {
     let phi = ensm.u16_vec(count.saturating_mul(nodes), "cascade entries", MAX_CASCADES * MAX_NODES)?;
     ensm.finish()?;
     let ensemble = Ensemble::from_phi(nodes.max(1), phi)?;
-    Cascades::new(binning, (views, phases), classes, Tree { children }, pools, ensemble)
+    Cascades::new(binning, (views, phases), classes, Tree { children }, pools, ensemble)?.with_hist_grid(hist_grid)
 }
 
 #[cfg(test)]
@@ -332,6 +336,25 @@ mod tests {
         // The toy model (zero weights) is exact.
         let toy = crate::cascade::tests::toy();
         assert_eq!(from_bytes(&to_bytes(&toy).unwrap()).unwrap(), toy);
+    }
+
+    #[test]
+    fn the_histogram_grid_round_trips_and_must_fit_the_blocks() {
+        let m = model().with_hist_grid(4).unwrap();
+        let bytes = to_bytes(&m).unwrap();
+        let back = from_bytes(&bytes).unwrap();
+        assert_eq!(back.hist_grid_px(), 4);
+        assert_eq!(to_bytes(&back).unwrap(), bytes);
+        // Grid 1 is the zero of older blobs, and has one encoding.
+        assert_eq!(section(b"HEAD")[14..16], [0, 0]);
+        let mut head = section(b"HEAD");
+        head[14] = 1;
+        assert!(matches!(from_bytes(&with_section(b"HEAD", head.clone())), Err(Error::Malformed { .. })));
+        // The toy's blocks sit at (8, 8) and (40, 72): off a 16 px grid.
+        head[14] = 16;
+        let err = from_bytes(&with_section(b"HEAD", head)).unwrap_err();
+        assert!(err.to_string().contains("off the 16 px grid"), "{err}");
+        assert!(model().with_hist_grid(0).is_err());
     }
 
     #[test]

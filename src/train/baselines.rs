@@ -85,7 +85,7 @@ pub fn dense_features(hist: &IntegralHistogram, grids: &[DenseGrid], out: &mut V
 /// # Errors
 /// As [`dense_features`].
 pub fn feature_matrix(set: &ClassSet, binning: &Binning, grids: &[DenseGrid]) -> Result<(Vec<f32>, usize)> {
-    let hists = integrals(set, binning);
+    let hists = integrals(set, &IntegralHistogram::new(*binning));
     let mut out = Vec::new();
     for h in &hists {
         dense_features(h, grids, &mut out)?;
@@ -287,7 +287,7 @@ mod tests {
         // Class 0 and class 2 differ (top vs bottom square), so do their features.
         let d = x[..dims].iter().zip(&x[2 * dims..3 * dims]).map(|(a, b)| (a - b).abs()).sum::<f32>();
         assert!(d > 1.0);
-        let h = integrals(&s, &binning);
+        let h = integrals(&s, &IntegralHistogram::new(binning));
         assert!(dense_features(&h[0], &[DenseGrid { cols: 0, rows: 3 }], &mut Vec::new()).is_err());
         assert!(dense_features(&h[0], &[DenseGrid { cols: 60, rows: 3 }], &mut Vec::new()).is_err());
     }

@@ -118,7 +118,7 @@ pub fn convergence(
     use crate::rng::Rng;
     let model = &trained.model;
     let grid = TorusGrid::new(model.grid().0, model.grid().1)?;
-    let hists = crate::train::cascades::integrals(set, model.binning());
+    let hists = crate::train::cascades::integrals(set, &model.histogram());
     let most = counts.iter().copied().max().unwrap_or(1);
     let mut out = Vec::new();
     for &keep in keeps {

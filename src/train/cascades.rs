@@ -209,7 +209,8 @@ pub fn train(
         Tree { children },
         node_pools,
         ensemble,
-    )?;
+    )?
+    .with_hist_grid(options.rejectors.hist_grid_px)?;
     Ok(Trained { model, hierarchy, pools, seconds: (hierarchy_s, rejectors_s) })
 }
 
@@ -223,7 +224,8 @@ pub fn truncated(model: &Cascades, keep: usize, cascades: usize, seed: u64) -> R
         model.pools().iter().map(|p| p.iter().take(keep.max(1)).cloned().collect()).collect();
     let sizes: Vec<usize> = pools.iter().map(Vec::len).collect();
     let ensemble = Ensemble::draw(&sizes, cascades, usize::MAX, &mut Rng::new(seed));
-    Cascades::new(*model.binning(), model.grid(), model.classes().to_vec(), model.tree().clone(), pools, ensemble)
+    Cascades::new(*model.binning(), model.grid(), model.classes().to_vec(), model.tree().clone(), pools, ensemble)?
+        .with_hist_grid(model.hist_grid_px())
 }
 
 /// Accuracy of a classifier on one evaluation set.
@@ -300,9 +302,10 @@ pub fn score(
 }
 
 /// Integral histograms of every crop of `set` (for evaluating many ensembles on the same crops).
-pub fn integrals(set: &ClassSet, binning: &Binning) -> Vec<IntegralHistogram> {
+/// Each is like the empty `template` (a model's is [`Cascades::histogram`]).
+pub fn integrals(set: &ClassSet, template: &IntegralHistogram) -> Vec<IntegralHistogram> {
     let all: Vec<usize> = (0..set.crops.len()).collect();
-    rejectors::integrals(&set.crops, &all, binning, 1)
+    rejectors::integrals(&set.crops, &all, template, 1)
 }
 
 /// The metrics of the first `count` cascades of `ensemble` of `model` on `set` (whose integral
@@ -370,7 +373,7 @@ pub fn sweep(
     let sizes = model.pool_sizes();
     let most = counts.iter().copied().max().unwrap_or(1);
     for &(name, set) in sets {
-        let hists = integrals(set, model.binning());
+        let hists = integrals(set, &model.histogram());
         for &keep in keeps {
             let ensemble = Ensemble::draw(&sizes, most, keep, &mut Rng::new(seed));
             for &count in counts {
@@ -443,7 +446,7 @@ pub(crate) mod tests {
         // the top square or the bottom one (either tells top from bottom).
         let test = set(10, 2);
         let grid = options().grid;
-        let hists = integrals(&test, trained.model.binning());
+        let hists = integrals(&test, &trained.model.histogram());
         let m = evaluate(&trained.model, trained.model.ensemble(), 50, &test, &hists, &grid).unwrap();
         assert!(m.exact > 0.95, "{m:?}");
         assert!(m.joint_error_px < 0.5, "{m:?}");
@@ -510,7 +513,7 @@ pub(crate) mod tests {
         let grid = options().grid;
         let (test_people, test_bg) = (set(6, 9), noise(24, 10));
         let rate = |trained: &Trained, s: &ClassSet| {
-            let hists = integrals(s, trained.model.binning());
+            let hists = integrals(s, &trained.model.histogram());
             evaluate(&trained.model, trained.model.ensemble(), 50, s, &hists, &grid).unwrap()
         };
         let pose_only = train(&set(20, 7), &options(), &|_, _, _| {}).unwrap();

@@ -86,6 +86,10 @@ pub struct RejectorOptions {
     pub max_background: usize,
     /// HOG orientation binning.
     pub binning: BinningOptions,
+    /// The histogram grid in pixels ([`IntegralHistogram::with_grid`]): blocks are placed and
+    /// shaped on it (Ψ cut to [`BlockShape::thesis_space_on_grid`]). 4 by default, what the
+    /// detector's models use; 1 places blocks at any pixel, as the ch. 6 classifier `cascades-v1`.
+    pub hist_grid_px: usize,
     /// The SVM (class weights are set per branch to balance its positives and negatives).
     pub svm: SvmOptions,
     /// τ of eq. 6.3 for the proposal maps.
@@ -109,6 +113,7 @@ impl Default for RejectorOptions {
             max_per_class: 120,
             max_background: 0,
             binning: BinningOptions::default(),
+            hist_grid_px: 4,
             svm: SvmOptions { c: 0.1, ..SvmOptions::default() },
             tau: DEFAULT_TAU,
             proposal_floor: 0.05,
@@ -191,7 +196,8 @@ pub fn select(
     }
     let background: Vec<usize> = (0..crops.len()).filter(|&i| crops.classes[i] == BACKGROUND).collect();
     let edges = ClassEdges::from_crops(crops, classes, 1)?;
-    let shapes: Vec<BlockShape> = BlockShape::thesis_space().collect();
+    let template = IntegralHistogram::with_grid(binning, options.hist_grid_px)?;
+    let shapes: Vec<BlockShape> = BlockShape::thesis_space_on_grid(options.hist_grid_px).collect();
     let inner: Vec<usize> = (0..tree.children.len()).filter(|&n| !tree.children[n].is_empty()).collect();
     let total: usize = inner.iter().map(|&n| tree.children[n].len()).sum();
     let mut done = 0usize;
@@ -223,7 +229,7 @@ pub fn select(
         }
         members.extend(&pool[..take]);
         members.sort_unstable();
-        let hists = integrals(crops, &members, &binning, options.threads);
+        let hists = integrals(crops, &members, &template, options.threads);
         let p_node = edges
             .probability(&tree.classes[node], options.tau)
             .ok_or_else(|| invalid("node", node.to_string(), "a node whose classes have crops"))?;
@@ -255,11 +261,12 @@ pub fn select(
     Ok(out)
 }
 
-/// The integral histograms of the crops `members`, computed on `threads` threads.
+/// The integral histograms of the crops `members` (each like the empty `template`), computed on
+/// `threads` threads.
 pub(crate) fn integrals(
     crops: &LabelledCrops,
     members: &[usize],
-    binning: &Binning,
+    template: &IntegralHistogram,
     threads: usize,
 ) -> Vec<IntegralHistogram> {
     let chunk = members.len().div_ceil(threads).max(1);
@@ -270,7 +277,7 @@ pub(crate) fn integrals(
                 s.spawn(move || {
                     part.iter()
                         .map(|&i| {
-                            let mut h = IntegralHistogram::new(*binning);
+                            let mut h = template.clone();
                             // A crop is always 96x160.
                             if let Ok(img) = GrayImage::from_vec(W, H, crops.crop(i).to_vec()) {
                                 h.compute(&img);
@@ -354,8 +361,10 @@ fn branch(
             let centre = draw(&cdf, &mut rng);
             let shape = *rng.pick(shapes);
             let (cx, cy) = (centre % W, centre / W);
-            let x = cx.saturating_sub(shape.width_px() / 2).min(W - shape.width_px());
-            let y = cy.saturating_sub(shape.height_px() / 2).min(H - shape.height_px());
+            // Snapped down onto the histogram grid (the window's sides are multiples of it).
+            let g = options.hist_grid_px;
+            let x = cx.saturating_sub(shape.width_px() / 2).min(W - shape.width_px()) / g * g;
+            let y = cy.saturating_sub(shape.height_px() / 2).min(H - shape.height_px()) / g * g;
             (x, y, shape, rng.fork(k as u64))
         })
         .collect();

@@ -146,6 +146,7 @@ pub fn train_cascades(args: &[String]) -> Result<(), String> {
             "--hard-negatives" => hard_passes = number(flag, it.next())?,
             "--cascades" => options.cascades = number(flag, it.next())?,
             "--threads" => r.threads = number(flag, it.next())?,
+            "--hist-grid" => r.hist_grid_px = number(flag, it.next())?,
             "--max-branches" => {
                 let k = number(flag, it.next())?;
                 options.hierarchy = HierarchyOptions { max_branches: (k > 0).then_some(k), ..options.hierarchy };
@@ -249,7 +250,7 @@ fn hard_negative_passes(
     let measure =
         cascade_pose::detect::DetectOptions { cascades: 100, ..cascade_pose::detect::DetectOptions::default() };
     let metrics = |t: &cascades::Trained, set: &ClassSet| -> Result<cascades::Metrics, String> {
-        let hists = cascades::integrals(set, t.model.binning());
+        let hists = cascades::integrals(set, &t.model.histogram());
         let grid = TorusGrid::new(t.model.grid().0, t.model.grid().1).map_err(|e| e.to_string())?;
         cascades::evaluate(&t.model, t.model.ensemble(), 100, set, &hists, &grid).map_err(|e| e.to_string())
     };
