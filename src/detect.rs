@@ -44,6 +44,10 @@ pub struct DetectOptions {
     pub max_people: usize,
     /// Draw each window's cascades on line from this seed (eq. 7.3), or use the stored ensemble.
     pub online_seed: Option<u64>,
+    /// Pixels of replicated border added around the frame before scanning, so that people whose
+    /// window would reach past the frame's edge (a person filling a small photo) can be found.
+    /// 0 by default: a border costs scanning a larger frame.
+    pub border_px: usize,
 }
 
 impl Default for DetectOptions {
@@ -57,6 +61,7 @@ impl Default for DetectOptions {
             max_overlap: 0.3,
             max_people: 16,
             online_seed: None,
+            border_px: 0,
         }
     }
 }
@@ -101,6 +106,10 @@ pub struct Detector {
     model: Cascades,
     options: DetectOptions,
     pyramid: Pyramid,
+    /// The frame with its border, when there is one.
+    bordered: GrayImage,
+    /// Width and height of the image the pyramid was built from (the frame, or `bordered`).
+    base: (usize, usize),
     hists: Vec<IntegralHistogram>,
     scratch: Scratch,
     candidates: Vec<Candidate>,
@@ -123,8 +132,13 @@ impl Detector {
             Err(Error::InvalidOption { name, value, expected })
         };
         let o = *options;
-        if o.stride_px == 0 || o.stride_px > WINDOW_WIDTH_PX {
-            return invalid("stride_px", o.stride_px.to_string(), "1..=96 px");
+        let g = model.hist_grid_px();
+        if o.stride_px == 0 || o.stride_px > WINDOW_WIDTH_PX || o.stride_px % g != 0 {
+            return invalid(
+                "stride_px",
+                o.stride_px.to_string(),
+                "1..=96 px, a multiple of the model's histogram grid",
+            );
         }
         if o.cascades == 0 || (o.online_seed.is_none() && o.cascades > model.ensemble().len()) {
             return invalid(
@@ -145,6 +159,9 @@ impl Detector {
         if o.max_people == 0 {
             return invalid("max_people", "0".into(), "at least 1");
         }
+        if o.border_px > crate::image::MAX_FRAME_SIDE_PX {
+            return invalid("border_px", o.border_px.to_string(), "at most 8192 px");
+        }
         let spec = PyramidSpec::from_options(&PyramidOptions {
             scale_step: o.scale_step,
             min_width_px: WINDOW_WIDTH_PX,
@@ -155,6 +172,8 @@ impl Detector {
             model,
             options: o,
             pyramid: Pyramid::new(spec),
+            bordered: GrayImage::default(),
+            base: (0, 0),
             hists: Vec::new(),
             scratch: Scratch::default(),
             candidates: Vec::new(),
@@ -211,38 +230,87 @@ impl Detector {
         Ok(self.votes.iter().copied().max().unwrap_or(0) as f32 / o.cascades as f32)
     }
 
-    /// Finds the people in `frame`, strongest first, written to `out` (cleared first).
+    /// Finds the people in `frame`, strongest first, written to `out` (cleared first): the four
+    /// stages [`Detector::build_pyramid`], [`Detector::compute_histograms`], [`Detector::scan`] and
+    /// [`Detector::peaks`] in turn (call them one by one to time them).
     ///
     /// # Errors
-    /// The errors of classification (none for a valid detector and frame). A frame smaller than the
-    /// window has no level and gives no detection.
+    /// The errors of classification (none for a valid detector and frame), and
+    /// [`Error::InvalidFrameSize`] for a frame that its border makes too large. A frame smaller
+    /// than the window has no level and gives no detection.
     ///
     /// # Allocations
     /// Only while the frame is larger than any before it; `out` keeps its capacity (give it room
     /// for `max_people`).
     pub fn detect(&mut self, frame: &GrayImage, out: &mut Vec<Detection>) -> Result<()> {
-        out.clear();
+        self.build_pyramid(frame)?;
+        self.compute_histograms();
+        self.scan()?;
+        self.peaks(out)
+    }
+
+    /// Stage 1: the frame (with its border) and its scale pyramid.
+    ///
+    /// # Errors
+    /// [`Error::InvalidFrameSize`] for a frame that its border makes larger than 8192 px a side.
+    pub fn build_pyramid(&mut self, frame: &GrayImage) -> Result<()> {
         self.candidates.clear();
         self.kept.clear();
         self.windows = (0, 0);
-        self.pyramid.build(frame);
+        let b = self.options.border_px;
+        if b == 0 {
+            self.base = (frame.width(), frame.height());
+            self.pyramid.build(frame);
+            return Ok(());
+        }
+        let (w, h) = (frame.width() + 2 * b, frame.height() + 2 * b);
+        crate::image::check_frame_size(w, h)?;
+        self.bordered.resize(w, h)?;
+        let (fw, fh) = (frame.width(), frame.height());
+        let data = self.bordered.data_mut();
+        for y in 0..h {
+            let src = frame.row(y.saturating_sub(b).min(fh.saturating_sub(1)));
+            let dst = &mut data[y * w..(y + 1) * w];
+            if fw == 0 {
+                dst.fill(0);
+                continue;
+            }
+            dst[..b].fill(src[0]);
+            dst[b..b + fw].copy_from_slice(src);
+            dst[b + fw..].fill(src[fw - 1]);
+        }
+        self.base = (w, h);
+        self.pyramid.build(&self.bordered);
+        Ok(())
+    }
+
+    /// Stage 2: the integral histogram of every pyramid level.
+    pub fn compute_histograms(&mut self) {
         let levels = self.pyramid.levels().len();
         while self.hists.len() < levels {
-            self.hists.push(IntegralHistogram::new(*self.model.binning()));
+            self.hists.push(self.model.histogram());
         }
         for (h, level) in self.hists.iter_mut().zip(self.pyramid.levels()) {
             h.compute(level);
         }
+    }
+
+    /// Stage 3: every window of every level at the stride classified (with the filter); those
+    /// scoring at least `min_score` become candidates.
+    ///
+    /// # Errors
+    /// The errors of classification (none for a valid detector).
+    pub fn scan(&mut self) -> Result<()> {
+        self.candidates.clear();
+        self.windows = (0, 0);
+        let levels = self.pyramid.levels().len().min(self.hists.len());
         let stride = self.options.stride_px;
         // Room for every window as a candidate, so that a frame of a seen size never allocates.
-        let windows: usize = self
-            .pyramid
-            .levels()
+        let windows: usize = self.pyramid.levels()[..levels]
             .iter()
             .map(|l| ((l.width() - WINDOW_WIDTH_PX) / stride + 1) * ((l.height() - WINDOW_HEIGHT_PX) / stride + 1))
             .sum();
         self.candidates.reserve(windows);
-        self.kept.reserve(self.options.max_people);
         for level in 0..levels {
             let (w, h) = (self.hists[level].width(), self.hists[level].height());
             for y in (0..=h - WINDOW_HEIGHT_PX).step_by(stride) {
@@ -258,8 +326,21 @@ impl Detector {
                 }
             }
         }
-        // Local refinement: each candidate moves to the best of its half-stride neighbours.
-        let half = (stride / 2).max(1);
+        Ok(())
+    }
+
+    /// Stage 4: each candidate refined by a local search, overlaps suppressed, and the poses of
+    /// the people kept, written to `out` (cleared first).
+    ///
+    /// # Errors
+    /// The errors of classification (none for a valid detector).
+    pub fn peaks(&mut self, out: &mut Vec<Detection>) -> Result<()> {
+        out.clear();
+        let stride = self.options.stride_px;
+        // Local refinement: each candidate moves to the best of its half-stride neighbours, on the
+        // model's histogram grid.
+        let g = self.model.hist_grid_px();
+        let half = (stride / 2 / g * g).max(g);
         for i in 0..self.candidates.len() {
             let mut best = self.candidates[i];
             let (w, h) = (self.hists[best.level].width(), self.hists[best.level].height());
@@ -286,8 +367,8 @@ impl Detector {
                 break;
             }
             let c = self.candidates[i];
-            let b = self.body_box(&c, frame);
-            if self.kept.iter().all(|k| iou(&self.body_box(k, frame), &b) <= self.options.max_overlap) {
+            let b = self.body_box(&c);
+            if self.kept.iter().all(|k| iou(&self.body_box(k), &b) <= self.options.max_overlap) {
                 self.kept.push(c);
             }
         }
@@ -298,11 +379,12 @@ impl Detector {
             let votes = &self.votes;
             let Some(class) = best_class(votes) else { continue };
             let info = &self.model.classes()[class];
-            let (sx, sy) = self.pyramid.scale(c.level, frame.width(), frame.height()).unwrap_or((1.0, 1.0));
+            let (sx, sy) = self.level_scale(c.level);
+            let border = self.options.border_px as f32;
             let mut joints = self.model.mean_pose_2d(votes).unwrap_or([[0.0; 2]; JOINT_COUNT]);
             for j in &mut joints {
-                j[0] = (c.x as f32 + j[0]) * sx;
-                j[1] = (c.y as f32 + j[1]) * sy;
+                j[0] = (c.x as f32 + j[0]) * sx - border;
+                j[1] = (c.y as f32 + j[1]) * sy - border;
             }
             let spread = joint_spread(self.model.classes(), votes).unwrap_or([f32::INFINITY; JOINT_COUNT]);
             let joint_confidence = spread.map(|s| c.score * (-(s / 8.0).powi(2)).exp());
@@ -310,7 +392,7 @@ impl Detector {
             out.push(Detection {
                 joints_3d,
                 joint_confidence,
-                bbox: self.body_box(&c, frame),
+                bbox: self.body_box(&c),
                 score: c.score,
                 class,
                 theta_rad: info.theta_rad,
@@ -320,6 +402,11 @@ impl Detector {
             });
         }
         Ok(())
+    }
+
+    /// Frame pixels per pixel of pyramid level `level`.
+    fn level_scale(&self, level: usize) -> (f32, f32) {
+        self.pyramid.scale(level, self.base.0, self.base.1).unwrap_or((1.0, 1.0))
     }
 
     /// Copies the 96x160 window at (x, y) of pyramid level `level` of the last frame into `out`
@@ -352,14 +439,15 @@ impl Detector {
     }
 
     /// The body box of a window in frame pixels.
-    fn body_box(&self, c: &Candidate, frame: &GrayImage) -> [f32; 4] {
-        let (sx, sy) = self.pyramid.scale(c.level, frame.width(), frame.height()).unwrap_or((1.0, 1.0));
+    fn body_box(&self, c: &Candidate) -> [f32; 4] {
+        let (sx, sy) = self.level_scale(c.level);
         let half_width = BODY_HEIGHT_PX / 4.0;
+        let b = self.options.border_px as f32;
         [
-            (c.x as f32 + BODY_CENTRE_X - half_width) * sx,
-            (c.y as f32 + BODY_TOP_Y) * sy,
-            (c.x as f32 + BODY_CENTRE_X + half_width) * sx,
-            (c.y as f32 + BODY_BOTTOM_Y) * sy,
+            (c.x as f32 + BODY_CENTRE_X - half_width) * sx - b,
+            (c.y as f32 + BODY_TOP_Y) * sy - b,
+            (c.x as f32 + BODY_CENTRE_X + half_width) * sx - b,
+            (c.y as f32 + BODY_BOTTOM_Y) * sy - b,
         ]
     }
 }
@@ -466,6 +554,33 @@ mod tests {
         // A frame smaller than the window has no level: no detection, no error.
         d.detect(&GrayImage::from_vec(50, 50, vec![0; 2500]).unwrap(), &mut out).unwrap();
         assert!(out.is_empty());
+    }
+
+    #[test]
+    fn a_border_finds_a_pattern_whose_window_leaves_the_frame() {
+        // The stripes at x 20..36: their window would start at x = -20.
+        let (w, h) = (200, 260);
+        let mut px = vec![128u8; w * h];
+        for y in 104..120 {
+            for x in 20..36 {
+                px[y * w + x] = if (x / 2) % 2 == 0 { 30 } else { 220 };
+            }
+        }
+        let frame = GrayImage::from_vec(w, h, px).unwrap();
+        let mut out = Vec::new();
+        let mut d = Detector::new(model(), &options()).unwrap();
+        d.detect(&frame, &mut out).unwrap();
+        assert!(out.is_empty(), "{out:?}");
+        let mut d = Detector::new(model(), &DetectOptions { border_px: 20, ..options() }).unwrap();
+        d.detect(&frame, &mut out).unwrap();
+        assert_eq!(out.len(), 1, "{out:?}");
+        // Boxes and joints are in the frame's pixels, not the bordered image's.
+        let expected = [4.0, 64.0, 52.0, 160.0];
+        for (a, b) in out[0].bbox.iter().zip(expected) {
+            assert!((a - b).abs() <= 4.0, "{:?} vs {expected:?}", out[0].bbox);
+        }
+        assert!((out[0].joints[0][0] - (-20.0 + 48.0)).abs() <= 4.0, "{:?}", out[0].joints[0]);
+        assert!(Detector::new(model(), &DetectOptions { border_px: 10_000, ..options() }).is_err());
     }
 
     #[test]

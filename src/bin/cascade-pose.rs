@@ -2,6 +2,7 @@
 //!
 //! ```text
 //! cascade-pose bench [--sizes 320x240,640x480] [--frames N]   ms per frame of each HOG stage
+//! cascade-pose bench --model FILE IMAGES...                       ms per frame of each detector stage
 //! cascade-pose train data --out DIR [--seed N] [--data DIR] ...   the training crops (--features train)
 //! cascade-pose train cascades --out FILE [--seed N] ...            the pose classifier (--features train)
 //! cascade-pose eval classes --model FILE [--data DIR] ...          its accuracy on held-out crops
@@ -21,6 +22,11 @@ pub(crate) const USAGE: &str = "usage:
       time the HOG stages (gray, gradients + integral histograms, glyph cells) on synthetic textured
       frames; prints the median and 90th percentile ms per stage per size (default 320x240,640x480,
       200 frames)
+  cascade-pose bench --model FILE IMAGES... [--frames ROUNDS] [--cascades N] [--filter N] [--stride PX]
+                     [--scale-step S] [--seed N]
+      time the detector on image files, single-threaded: the median and 90th percentile ms of each
+      stage (pyramid, histograms, cascades, peaks) per image size, over ROUNDS passes (default 200)
+      after a warm-up pass (needs --features train for the image decoders)
   cascade-pose train data --out DIR [--seed N] [--data DIR] [--views V] [--phases P]
                           [--renders-per-class K] [--negatives TRAIN,TEST] [--clusters K] [--threads T]
       build the aligned 96x160 training crops and their pose-set manifest from ../shared/data
@@ -28,7 +34,7 @@ pub(crate) const USAGE: &str = "usage:
   cascade-pose train cascades --out FILE [--data DIR] [--seed N] [--data-seed N] [--renders-per-class K]
                               [--views V] [--phases P] [--candidates N] [--keep N] [--ship-keep N]
                               [--per-class N] [--background N] [--hard-negatives PASSES] [--cascades N]
-                              [--max-branches K]
+                              [--max-branches K] [--hist-grid PX]
                               [--threads T] [--sheets DIR]
       train the randomized hierarchical cascades (thesis ch. 6) on the rendered and TUD training crops
       (the data set of `train data` with 48 renders per class unless --renders-per-class says otherwise),
@@ -36,7 +42,9 @@ pub(crate) const USAGE: &str = "usage:
       held-out accuracy sweep; --background N adds up to N background windows to every node's
       negatives, so that the cascades reject windows without a person; --hard-negatives P then runs P
       passes of mining false detections on the INRIA training backgrounds and retraining, printing
-      false positives per held-out background image after each (needs --features train)
+      false positives per held-out background image after each; --hist-grid puts blocks on a grid of PX
+      pixels (4 by default, what the detector's fast histograms need; 1: anywhere, as cascades-v1)
+      (needs --features train)
   cascade-pose eval classes (--model FILE | --train) [--baselines] [--trees N] [--data DIR]
                             [--data-seed N] [--renders-per-class K] [--keeps 10,50,100,400]
                             [--counts 1,10,100,1000] [--seed N]
@@ -300,13 +308,27 @@ fn parse_sizes(text: &str) -> Result<Vec<(usize, usize)>, String> {
         .collect()
 }
 
+#[cfg(feature = "train")]
+#[path = "cascade-pose/speed.rs"]
+mod speed;
+
 fn bench(args: &[String]) -> Result<(), String> {
     let mut sizes = vec![(320, 240), (640, 480)];
     let mut frames = 200usize;
+    let mut model: Option<std::path::PathBuf> = None;
+    let mut images: Vec<std::path::PathBuf> = Vec::new();
+    let mut detect = cascade_pose::detect::DetectOptions::default();
     let mut it = args.iter();
     while let Some(flag) = it.next() {
         let mut value = || it.next().ok_or_else(|| format!("{flag} needs a value"));
+        let number = |v: &String| v.parse::<usize>().map_err(|_| format!("{flag}: not a valid number"));
         match flag.as_str() {
+            "--model" => model = Some(value()?.into()),
+            "--cascades" => detect.cascades = number(value()?)?,
+            "--filter" => detect.filter_cascades = number(value()?)?,
+            "--stride" => detect.stride_px = number(value()?)?,
+            "--seed" => detect.online_seed = Some(number(value()?)? as u64),
+            "--scale-step" => detect.scale_step = value()?.parse().map_err(|_| format!("{flag}: not a number"))?,
             "--sizes" => sizes = parse_sizes(value()?)?,
             "--frames" => {
                 frames = value()?.parse().map_err(|_| "--frames needs a positive integer".to_string())?;
@@ -314,8 +336,18 @@ fn bench(args: &[String]) -> Result<(), String> {
                     return Err("--frames needs a positive integer".into());
                 }
             }
-            other => return Err(format!("unknown option `{other}`\n{USAGE}")),
+            other if other.starts_with("--") => return Err(format!("unknown option `{other}`\n{USAGE}")),
+            file => images.push(file.into()),
         }
+    }
+    if let Some(model) = model {
+        #[cfg(feature = "train")]
+        return speed::bench_detector(&model, &images, &detect, frames);
+        #[cfg(not(feature = "train"))]
+        return Err(format!("{}: this build cannot decode images: build with `--features train`", model.display()));
+    }
+    if !images.is_empty() {
+        return Err("bench IMAGES needs --model FILE".into());
     }
     println!("cascade-pose {} bench: {frames} frames per size, single thread", cascade_pose::VERSION);
     println!("{:<10} {:>22} {:>22} {:>22} {:>22}", "frame", "gray ms (p50/p90)", "integral ms", "cells ms", "total ms");

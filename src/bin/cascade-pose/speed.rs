@@ -1,0 +1,95 @@
+//! `bench --model`: the detector's time per frame and per stage (pyramid, histograms, cascades,
+//! peaks) on image files, single-threaded.
+
+use cascade_pose::detect::{DetectOptions, Detector};
+use cascade_pose::image::{GrayImage, RgbaView};
+use cascade_pose::model::cascades as blob;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Times `rounds` passes over `images` (after one warm-up pass) and prints the median and 90th
+/// percentile ms of each stage, per image size.
+pub fn bench_detector(model: &Path, images: &[PathBuf], options: &DetectOptions, rounds: usize) -> Result<(), String> {
+    if images.is_empty() {
+        return Err("bench --model needs at least one image (frames of the size to measure)".into());
+    }
+    let bytes = std::fs::read(model).map_err(|e| format!("{}: {e}", model.display()))?;
+    let cascades = blob::from_bytes(&bytes).map_err(|e| format!("{}: {e}", model.display()))?;
+    let mut frames: Vec<GrayImage> = Vec::with_capacity(images.len());
+    for file in images {
+        let rgba = image::open(file).map_err(|e| format!("{}: {e}", file.display()))?.to_rgba8();
+        let (w, h) = (rgba.width() as usize, rgba.height() as usize);
+        let view = RgbaView::new(rgba.as_raw(), w, h).map_err(|e| format!("{}: {e}", file.display()))?;
+        let mut g = GrayImage::default();
+        g.set_from_rgba(&view);
+        frames.push(g);
+    }
+    let mut sizes: Vec<(usize, usize)> = frames.iter().map(|f| (f.width(), f.height())).collect();
+    sizes.sort_unstable();
+    sizes.dedup();
+    println!(
+        "cascade-pose {} bench: {} frames x {rounds} rounds, single thread; model {} (histogram grid {} px), \
+         {} cascades, filter {}, stride {} px, scale step {}, {}",
+        cascade_pose::VERSION,
+        frames.len(),
+        model.display(),
+        cascades.hist_grid_px(),
+        options.cascades,
+        options.filter_cascades,
+        options.stride_px,
+        options.scale_step,
+        options.online_seed.map_or("stored ensemble".to_string(), |s| format!("on-line cascades (seed {s})"))
+    );
+    println!(
+        "{:<10} {:>16} {:>16} {:>16} {:>16} {:>16} {:>9} {:>8} {:>7}",
+        "frame", "pyramid ms", "histograms ms", "cascades ms", "peaks ms", "total ms", "windows", "passed", "people"
+    );
+    let mut detector = Detector::new(cascades, options).map_err(|e| e.to_string())?;
+    let mut found = Vec::with_capacity(options.max_people);
+    for size in sizes {
+        let mut times: [Vec<f64>; 5] = Default::default();
+        let (mut windows, mut passed, mut people, mut n) = (0usize, 0usize, 0usize, 0usize);
+        for round in 0..=rounds {
+            for frame in frames.iter().filter(|f| (f.width(), f.height()) == size) {
+                let t0 = Instant::now();
+                detector.build_pyramid(frame).map_err(|e| e.to_string())?;
+                let t1 = Instant::now();
+                detector.compute_histograms();
+                let t2 = Instant::now();
+                detector.scan().map_err(|e| e.to_string())?;
+                let t3 = Instant::now();
+                detector.peaks(&mut found).map_err(|e| e.to_string())?;
+                let t4 = Instant::now();
+                if round == 0 {
+                    // The warm-up pass allocates the buffers.
+                    continue;
+                }
+                let ms = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e3;
+                for (t, v) in times.iter_mut().zip([ms(t0, t1), ms(t1, t2), ms(t2, t3), ms(t3, t4), ms(t0, t4)]) {
+                    t.push(v);
+                }
+                windows += detector.windows.0;
+                passed += detector.windows.1;
+                people += found.len();
+                n += 1;
+            }
+        }
+        let cell = |v: &[f64]| {
+            let (p50, p90) = crate::percentiles(v);
+            format!("{p50:.2} / {p90:.2}")
+        };
+        println!(
+            "{:<10} {:>16} {:>16} {:>16} {:>16} {:>16} {:>9} {:>8} {:>7.2}",
+            format!("{}x{}", size.0, size.1),
+            cell(&times[0]),
+            cell(&times[1]),
+            cell(&times[2]),
+            cell(&times[3]),
+            cell(&times[4]),
+            windows / n.max(1),
+            passed / n.max(1),
+            people as f64 / n.max(1) as f64
+        );
+    }
+    Ok(())
+}
