@@ -51,6 +51,7 @@ pub mod pose_fit;
 pub mod psh;
 pub mod rejectors;
 pub mod render;
+pub mod scoring;
 pub mod sheets;
 pub mod svm;
 
