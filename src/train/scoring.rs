@@ -35,6 +35,10 @@
 //!   out of PCK and counted ([`Report::without_torso`]). "PCK of all people" counts the joints of the
 //!   unmatched annotated people too, as wrong. A matched prediction without joints gets its joints
 //!   wrong. Predicted joints count whatever their confidence.
+//! - **Unknown sides**: an annotated person with `"sides_known": false` (TUD's legs, labelled front
+//!   and back rather than left and right) is scored against the prediction as it is and with its left
+//!   and right swapped, each limb on its own (the arms, shoulder to wrist; the legs, hip to ankle),
+//!   keeping for each limb the assignment with the smaller summed joint error, for PCK and error.
 //! - **Mean joint error** in % of the annotated person's height: its extra field `"height"` (px) if
 //!   present, else the height of its box (or tight box); over the matched people's annotated joints
 //!   that the prediction gives, whether or not the person has a torso size.
@@ -308,11 +312,7 @@ pub fn score(annotations: &PoseSet, predictions: &PoseSet, min_score: Option<f32
         let mut truths = Vec::with_capacity(image.people.len());
         for (p, person) in image.people.iter().enumerate() {
             let at = format!("annotations, image `{}`, person {p}", image.file);
-            let ignore = match person.extra.get("ignore") {
-                None => false,
-                Some(Value::Bool(b)) => *b,
-                Some(other) => return Err(pose_error(at, format!("`ignore` is {other}, not true or false"))),
-            };
+            let ignore = bool_field(person, "ignore", &at)?.unwrap_or(false);
             let Some(bbox) = person.bbox.or_else(|| tight_box(person)) else {
                 report.without_box += 1;
                 continue;
@@ -444,11 +444,40 @@ fn tally_pose(
     if truth.matched.is_some() && height.is_none() {
         report.without_height += 1;
     }
-    for &j in &report.joints_scored {
-        let Some(at) = labelled(j) else { continue };
+    // The error of each scored joint, the prediction's sides swapped or not.
+    let errors = |swapped: bool| -> Vec<Option<f32>> {
+        report
+            .joints_scored
+            .iter()
+            .map(|&j| {
+                let from = if swapped { j.mirror() } else { j };
+                let [x, y, _] = *truth.matched?.joints.get(pred_joints[from.index()]?)?;
+                Some(distance(labelled(j)?, [x, y]))
+            })
+            .collect()
+    };
+    let mut chosen = errors(false);
+    if bool_field(person, "sides_known", &truth.at)? == Some(false) {
+        let swapped = errors(true);
+        // Per limb (arms, legs): the summed error of its scored joints.
+        let limb_sum = |e: &[Option<f32>], limb: u8| -> f32 {
+            report.joints_scored.iter().zip(e).filter(|(&j, _)| limb_of(j) == limb).filter_map(|(_, e)| *e).sum()
+        };
+        for limb in [ARMS, LEGS] {
+            if limb_sum(&swapped, limb) < limb_sum(&chosen, limb) {
+                for (k, &j) in report.joints_scored.iter().enumerate() {
+                    if limb_of(j) == limb {
+                        chosen[k] = swapped[k];
+                    }
+                }
+            }
+        }
+    }
+    for (&j, error) in report.joints_scored.iter().zip(chosen) {
+        if labelled(j).is_none() {
+            continue;
+        }
         let g = JointGroup::of(j) as usize;
-        let predicted = truth.matched.and_then(|p| p.joints.get(pred_joints[j.index()]?)).map(|&[x, y, _]| [x, y]);
-        let error = predicted.map(|p| distance(at, p));
         if let Some(t) = torso {
             let hit = usize::from(error.is_some_and(|e| e <= PCK_FRACTION * t));
             report.pck_all[g].of += 1;
@@ -463,6 +492,27 @@ fn tally_pose(
         }
     }
     Ok(())
+}
+
+const ARMS: u8 = 1;
+const LEGS: u8 = 2;
+
+/// The limb whose sides are swapped together: the head none (0), shoulders to wrists, hips to ankles.
+fn limb_of(j: Joint) -> u8 {
+    match JointGroup::of(j) {
+        JointGroup::Head => 0,
+        JointGroup::Shoulders | JointGroup::Elbows | JointGroup::Wrists => ARMS,
+        JointGroup::Hips | JointGroup::Knees | JointGroup::Ankles => LEGS,
+    }
+}
+
+/// An annotated person's extra flag `name`: `None` if absent, an error unless true or false.
+fn bool_field(person: &Person, name: &str, at: &str) -> Result<Option<bool>> {
+    match person.extra.get(name) {
+        None | Some(Value::Null) => Ok(None),
+        Some(Value::Bool(b)) => Ok(Some(*b)),
+        Some(other) => Err(pose_error(at.to_string(), format!("`{name}` is {other}, not true or false"))),
+    }
 }
 
 /// An annotated person's extra number `name`: `None` if absent, an error unless positive and finite.
@@ -816,6 +866,35 @@ mod tests {
 
     fn g_box() -> Option<[f32; 4]> {
         Some([0.0, 0.0, 40.0, 100.0])
+    }
+
+    #[test]
+    fn people_whose_sides_are_unknown_are_scored_with_the_better_swap() {
+        let mut t = truth(0.0);
+        t.extra.insert("torso".into(), json!(30.0));
+        let mut g = guess(0.0, 0.9);
+        // The prediction's legs swapped, 12 to 16 px off each joint (hips at x 26 / 14, knees 27 / 13,
+        // ankles 28 / 12; the threshold is 6 px), and its right wrist off by 20 px.
+        for (a, b) in [
+            (Joint::LeftHip, Joint::RightHip),
+            (Joint::LeftKnee, Joint::RightKnee),
+            (Joint::LeftAnkle, Joint::RightAnkle),
+        ] {
+            g.joints.swap(a.index(), b.index());
+        }
+        g.joints[Joint::RightWrist.index()][1] += 20.0;
+        let pred = set(vec![image("a.jpg", vec![g])]);
+        let r = score(&set(vec![image("a.jpg", vec![t.clone()])]), &pred, None).unwrap();
+        assert_eq!(Ratio::pooled(&r.pck_found), Ratio { hits: 6, of: 13 });
+        t.extra.insert("sides_known".into(), json!(false));
+        let r = score(&set(vec![image("a.jpg", vec![t.clone()])]), &pred, None).unwrap();
+        // The legs swap back; the arms do not (swapping them would put 4 more joints 20 px off).
+        assert_eq!(Ratio::pooled(&r.pck_found), Ratio { hits: 12, of: 13 });
+        assert_eq!(r.pck_found[JointGroup::Wrists as usize], Ratio { hits: 1, of: 2 });
+        assert!(close(r.error_pct[JointGroup::Ankles as usize].value(), 0.0));
+        // A correct prediction stays correct.
+        let r = score(&set(vec![image("a.jpg", vec![t])]), &set(vec![image("a.jpg", vec![guess(0.0, 0.9)])]), None);
+        assert_eq!(Ratio::pooled(&r.unwrap().pck_found), Ratio { hits: 13, of: 13 });
     }
 
     #[test]
