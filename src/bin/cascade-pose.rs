@@ -5,12 +5,14 @@
 //! cascade-pose train data --out DIR [--seed N] [--data DIR] ...   the training crops (--features train)
 //! cascade-pose train cascades --out FILE [--seed N] ...            the pose classifier (--features train)
 //! cascade-pose eval classes --model FILE [--data DIR] ...          its accuracy on held-out crops
+//! cascade-pose eval sets --out DIR [--data DIR]                    held-out annotation files (pose-set JSON)
+//! cascade-pose eval --annotations A.json --predictions P.json      AP, detection rate, FP/image, PCK
 //! cascade-pose detect IMAGES... --model FILE --json OUT.json       people and poses in images
+//! cascade-pose detect --from A.json --model FILE --json OUT.json   ... in the images of an annotation file
 //! cascade-pose version
 //! ```
 //!
-//! The tracker verb (`track`) and the detection scoring (`eval --annotations`) arrive with those
-//! stages.
+//! The tracker verb (`track`) arrives with that stage.
 
 use cascade_pose::pipeline::{FrameOptions, FrameProcessor};
 use std::process::ExitCode;
@@ -43,11 +45,23 @@ pub(crate) const USAGE: &str = "usage:
       held-out accuracy of a cascades blob (or of cascades trained in this run, timed) on rendered and
       real (TUD) test crops, per n_h and n_c; with --baselines, next to one-vs-all SVMs, a random
       forest and PSH trained in the same run on the same crops (needs --features train)
-  cascade-pose detect IMAGES... --model FILE --json OUT.json [--draw DIR] [--cascades N] [--filter N]
-                      [--stride PX] [--scale-step S] [--min-score F] [--max-people N] [--seed N]
+  cascade-pose eval sets --out DIR [--data DIR]
+      write the held-out annotation files, pose-set JSON with absolute image paths: tud-test.json (the
+      held-out TUD sequences), lsp-test.json (LSP im1001-im2000) and inria-neg-test.json (the held-out
+      INRIA person-free images, for false positives per image) (needs --features train)
+  cascade-pose eval --annotations A.json --predictions P.json [--min-score F]
+      score predictions against annotations, both pose-set JSON, images matched by their exact `file`:
+      AP@0.5 (VOC all-point), detection rate, false positives per image (also for the predictions
+      scoring at least F), PCK@0.2 of the torso size and mean joint error in % of the person's height
+      per joint group, and ms per image if the predictions have it (needs --features train)
+  cascade-pose detect [IMAGES...] [--from A.json] --model FILE --json OUT.json [--draw DIR] [--cascades N]
+                      [--filter N] [--stride PX] [--scale-step S] [--min-score F] [--max-people N] [--seed N]
       people in image files: boxes, scores, 13 joints, viewpoint and phase as pose-set JSON, with ms
-      per image; --draw writes each image with its people drawn; --seed draws the cascades on line
-      (needs --features train for the image decoders; the model must be trained with --background)
+      per image; --from adds the images of a pose-set file, in its order and with its `file` strings
+      (relative ones are opened from the file's folder), so that `eval --annotations A.json` can
+      score the output; --draw writes each image with its people drawn; --seed draws the cascades
+      on line (needs --features train for the image decoders; the model must be trained with
+      --background)
   cascade-pose version";
 
 fn main() -> ExitCode {
@@ -116,10 +130,16 @@ fn train(args: &[String]) -> Result<(), String> {
 fn eval(args: &[String]) -> Result<(), String> {
     match args.first().map(String::as_str) {
         Some("classes") => classifier::eval_classes(&args[1..]),
-        Some(other) => Err(format!("unknown evaluation verb `{other}` (known: classes)")),
+        Some("sets") => scores::eval_sets(&args[1..]),
+        Some(flag) if flag.starts_with("--") => scores::eval_scores(args),
+        Some(other) => Err(format!("unknown evaluation verb `{other}` (known: classes, sets, --annotations)")),
         None => Err(USAGE.to_string()),
     }
 }
+
+#[cfg(feature = "train")]
+#[path = "cascade-pose/scoring.rs"]
+mod scores;
 
 /// A progress bar on stderr, redrawn at most every 200 ms.
 #[cfg(feature = "train")]

@@ -596,19 +596,12 @@ impl fmt::Display for Report {
         writeln!(f, "{:<28}{}", "AP@0.5 (VOC all-point)", opt(self.average_precision, 3))?;
         writeln!(f)?;
         let columns: Vec<&Detections> = std::iter::once(&self.all).chain(&self.thresholded).collect();
-        write!(f, "{:<28}", "")?;
-        for d in &columns {
-            let title = d.min_score.map_or("all predictions".to_string(), |s| format!("score >= {s}"));
-            write!(f, "{title:<24}")?;
-        }
-        writeln!(f)?;
+        // Cells padded to 24 characters, the line's trailing blanks cut.
         let row = |f: &mut fmt::Formatter<'_>, name: &str, cell: &dyn Fn(&Detections) -> String| {
-            write!(f, "{name:<28}")?;
-            for d in &columns {
-                write!(f, "{:<24}", cell(d))?;
-            }
-            writeln!(f)
+            let cells: String = columns.iter().map(|d| format!("{:<24}", cell(d))).collect();
+            writeln!(f, "{}", format!("{name:<28}{cells}").trim_end())
         };
+        row(f, "", &|d| d.min_score.map_or("all predictions".to_string(), |s| format!("score >= {s}")))?;
         row(f, "predictions", &|d| d.predictions.to_string())?;
         row(f, "detection rate", &|d| format!("{} ({}/{})", opt(self.detection_rate(d), 3), d.matched, self.people))?;
         row(f, "false positives per image", &|d| {
@@ -637,18 +630,14 @@ impl fmt::Display for Report {
         if self.without_height > 0 {
             writeln!(f, "  {} matched people have no height and are left out of the error", self.without_height)?;
         }
-        writeln!(f, "{:<12}{:<24}{:<24}{:<20}", "group", "PCK found people", "PCK all people", "error % (joints)")?;
+        writeln!(f, "{:<12}{:<24}{:<24}error % (joints)", "group", "PCK found people", "PCK all people")?;
         let line = |f: &mut fmt::Formatter<'_>, name: &str, found: Ratio, all: Ratio, error: Mean| {
             if found.of == 0 && all.of == 0 && error.count == 0 {
                 return Ok(());
             }
-            writeln!(
-                f,
-                "{name:<12}{:<24}{:<24}{:<20}",
-                format!("{} ({}/{})", opt(found.value(), 3), found.hits, found.of),
-                format!("{} ({}/{})", opt(all.value(), 3), all.hits, all.of),
-                format!("{} ({})", opt(error.value(), 1), error.count),
-            )
+            let found = format!("{} ({}/{})", opt(found.value(), 3), found.hits, found.of);
+            let all = format!("{} ({}/{})", opt(all.value(), 3), all.hits, all.of);
+            writeln!(f, "{name:<12}{found:<24}{all:<24}{} ({})", opt(error.value(), 1), error.count)
         };
         for g in JointGroup::ALL {
             let i = g as usize;

@@ -46,7 +46,9 @@ pub fn detect(args: &[String]) -> Result<(), String> {
     let mut json_out: Option<PathBuf> = None;
     let mut draw_dir: Option<PathBuf> = None;
     let mut options = DetectOptions::default();
-    let mut images: Vec<PathBuf> = Vec::new();
+    // (file to open, `file` string of the output): the same for positional images; for --from, the
+    // annotation's string, opened relative to its document's folder when it is relative.
+    let mut images: Vec<(PathBuf, String)> = Vec::new();
     let mut it = args.iter();
     while let Some(a) = it.next() {
         match a.as_str() {
@@ -60,14 +62,21 @@ pub fn detect(args: &[String]) -> Result<(), String> {
             "--min-score" => options.min_score = value(a, it.next())?,
             "--max-people" => options.max_people = value(a, it.next())?,
             "--seed" => options.online_seed = Some(value(a, it.next())?),
+            "--from" => {
+                let from = PathBuf::from(it.next().ok_or("--from needs a pose-set file")?);
+                let folder = from.parent().map(Path::to_path_buf).unwrap_or_default();
+                for image in crate::scores::read_pose_set(&from)?.images {
+                    images.push((folder.join(&image.file), image.file));
+                }
+            }
             flag if flag.starts_with("--") => return Err(format!("unknown option `{flag}`\n{}", crate::USAGE)),
-            file => images.push(PathBuf::from(file)),
+            file => images.push((PathBuf::from(file), file.to_string())),
         }
     }
     let path = model.ok_or("detect needs --model FILE")?;
     let json_out = json_out.ok_or("detect needs --json OUT.json")?;
     if images.is_empty() {
-        return Err("detect needs at least one image".into());
+        return Err("detect needs at least one image (IMAGES... or --from A.json)".into());
     }
     let bytes = std::fs::read(&path).map_err(|e| format!("{}: {e}", path.display()))?;
     let model = blob::from_bytes(&bytes).map_err(|e| format!("{}: {e}", path.display()))?;
@@ -78,7 +87,7 @@ pub fn detect(args: &[String]) -> Result<(), String> {
     let mut set = PoseSet::new();
     let mut gray = GrayImage::default();
     let mut found = Vec::with_capacity(options.max_people);
-    for file in &images {
+    for (file, name) in &images {
         let decoded = image::open(file).map_err(|e| format!("{}: {e}", file.display()))?;
         let rgba = decoded.to_rgba8();
         let (w, h) = (rgba.width() as usize, rgba.height() as usize);
@@ -116,13 +125,7 @@ pub fn detect(args: &[String]) -> Result<(), String> {
             detector.windows.0,
             detector.windows.1
         );
-        set.images.push(PoseImage {
-            file: file.display().to_string(),
-            width: w as u32,
-            height: h as u32,
-            people,
-            extra,
-        });
+        set.images.push(PoseImage { file: name.clone(), width: w as u32, height: h as u32, people, extra });
     }
     std::fs::write(&json_out, set.to_json()).map_err(|e| format!("{}: {e}", json_out.display()))?;
     println!("wrote {} ({} images)", json_out.display(), set.images.len());
