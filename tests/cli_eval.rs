@@ -191,6 +191,7 @@ fn eval_sets_writes_the_held_out_sets_and_eval_scores_them() {
     let text =
         stdout(&run(&["eval", "--annotations", s(&out.join("inria-neg-test.json")), "--predictions", s(&predictions)]));
     assert!(text.contains("false positives per image   0.500 (1)") && text.contains("n/a"), "{text}");
+    assert!(text.contains("no annotated joint to score"), "{text}");
 }
 
 #[test]

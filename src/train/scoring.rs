@@ -614,6 +614,11 @@ impl fmt::Display for Report {
         if self.joints_scored.is_empty() {
             return writeln!(f, "pose: not scored, the two documents name none of the same joints");
         }
+        let (found, all) = (Ratio::pooled(&self.pck_found), Ratio::pooled(&self.pck_all));
+        let error = Mean::pooled(&self.error_pct);
+        if all.of == 0 && error.count == 0 {
+            return writeln!(f, "pose: not scored, no annotated joint to score");
+        }
         writeln!(
             f,
             "pose: PCK@{PCK_FRACTION} of the torso size, mean joint error in % of the person's height; \
@@ -643,7 +648,7 @@ impl fmt::Display for Report {
             let i = g as usize;
             line(f, g.name(), self.pck_found[i], self.pck_all[i], self.error_pct[i])?;
         }
-        line(f, "overall", Ratio::pooled(&self.pck_found), Ratio::pooled(&self.pck_all), Mean::pooled(&self.error_pct))
+        line(f, "overall", found, all, error)
     }
 }
 
