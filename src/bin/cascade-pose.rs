@@ -24,8 +24,7 @@ pub(crate) const USAGE: &str = "usage:
       time the HOG stages (gray, gradients + integral histograms, glyph cells) on synthetic textured
       frames; prints the median and 90th percentile ms per stage per size (default 320x240,640x480,
       200 frames)
-  cascade-pose bench --model FILE IMAGES... [--frames ROUNDS] [--cascades N] [--filter N] [--stride PX]
-                     [--scale-step S] [--seed N]
+  cascade-pose bench --model FILE IMAGES... [--frames ROUNDS] [detect's --cascades ... --border options]
       time the detector on image files, single-threaded: the median and 90th percentile ms of each
       stage (pyramid, histograms, cascades, peaks) per image size, over ROUNDS passes (default 200)
       after a warm-up pass (needs --features train for the image decoders)
@@ -64,11 +63,12 @@ pub(crate) const USAGE: &str = "usage:
       per joint group, and ms per image if the predictions have it (needs --features train)
   cascade-pose detect [IMAGES...] [--from A.json] --model FILE --json OUT.json [--draw DIR] [--cascades N]
                       [--filter N] [--stride PX] [--scale-step S] [--min-score F] [--max-people N] [--seed N]
+                      [--border PX]
       people in image files: boxes, scores, 13 joints, viewpoint and phase as pose-set JSON, with ms
       per image; --from adds the images of a pose-set file, in its order and with its `file` strings
       (relative ones are opened from the file's folder), so that `eval --annotations A.json` can
       score the output; --draw writes each image with its people drawn; --seed draws the cascades
-      on line (needs --features train for the image decoders; the model must be trained with
+      on line; --border adds PX of replicated border so that people filling the image are found (needs --features train for the image decoders; the model must be trained with
       --background)
   cascade-pose version";
 
@@ -335,20 +335,16 @@ mod speed;
 fn bench(args: &[String]) -> Result<(), String> {
     let mut sizes = vec![(320, 240), (640, 480)];
     let mut frames = 200usize;
-    let mut model: Option<std::path::PathBuf> = None;
-    let mut images: Vec<std::path::PathBuf> = Vec::new();
-    let mut detect = cascade_pose::detect::DetectOptions::default();
+    if args.iter().any(|a| a == "--model") {
+        #[cfg(feature = "train")]
+        return speed::bench(args);
+        #[cfg(not(feature = "train"))]
+        return Err("bench --model needs the image decoders: build with `--features train`".into());
+    }
     let mut it = args.iter();
     while let Some(flag) = it.next() {
         let mut value = || it.next().ok_or_else(|| format!("{flag} needs a value"));
-        let number = |v: &String| v.parse::<usize>().map_err(|_| format!("{flag}: not a valid number"));
         match flag.as_str() {
-            "--model" => model = Some(value()?.into()),
-            "--cascades" => detect.cascades = number(value()?)?,
-            "--filter" => detect.filter_cascades = number(value()?)?,
-            "--stride" => detect.stride_px = number(value()?)?,
-            "--seed" => detect.online_seed = Some(number(value()?)? as u64),
-            "--scale-step" => detect.scale_step = value()?.parse().map_err(|_| format!("{flag}: not a number"))?,
             "--sizes" => sizes = parse_sizes(value()?)?,
             "--frames" => {
                 frames = value()?.parse().map_err(|_| "--frames needs a positive integer".to_string())?;
@@ -356,18 +352,8 @@ fn bench(args: &[String]) -> Result<(), String> {
                     return Err("--frames needs a positive integer".into());
                 }
             }
-            other if other.starts_with("--") => return Err(format!("unknown option `{other}`\n{USAGE}")),
-            file => images.push(file.into()),
+            other => return Err(format!("unknown option `{other}`\n{USAGE}")),
         }
-    }
-    if let Some(model) = model {
-        #[cfg(feature = "train")]
-        return speed::bench_detector(&model, &images, &detect, frames);
-        #[cfg(not(feature = "train"))]
-        return Err(format!("{}: this build cannot decode images: build with `--features train`", model.display()));
-    }
-    if !images.is_empty() {
-        return Err("bench IMAGES needs --model FILE".into());
     }
     println!("cascade-pose {} bench: {frames} frames per size, single thread", cascade_pose::VERSION);
     println!("{:<10} {:>22} {:>22} {:>22} {:>22}", "frame", "gray ms (p50/p90)", "integral ms", "cells ms", "total ms");

@@ -41,6 +41,28 @@ fn draw(rgb: &mut image::RgbImage, people: &[Person], out: &Path) -> Result<(), 
     rgb.save(out).map_err(|e| format!("{}: {e}", out.display()))
 }
 
+/// Reads one detector option (`--cascades N`, `--filter N`, `--stride PX`, `--scale-step S`,
+/// `--min-score F`, `--max-people N`, `--seed N`, `--border PX`) into `options`; false if `flag` is
+/// none of them. Shared by `detect` and `bench --model`.
+pub fn detector_option<'a>(
+    flag: &str,
+    it: &mut impl Iterator<Item = &'a String>,
+    options: &mut DetectOptions,
+) -> Result<bool, String> {
+    match flag {
+        "--cascades" => options.cascades = value(flag, it.next())?,
+        "--filter" => options.filter_cascades = value(flag, it.next())?,
+        "--stride" => options.stride_px = value(flag, it.next())?,
+        "--scale-step" => options.scale_step = value(flag, it.next())?,
+        "--min-score" => options.min_score = value(flag, it.next())?,
+        "--max-people" => options.max_people = value(flag, it.next())?,
+        "--seed" => options.online_seed = Some(value(flag, it.next())?),
+        "--border" => options.border_px = value(flag, it.next())?,
+        _ => return Ok(false),
+    }
+    Ok(true)
+}
+
 pub fn detect(args: &[String]) -> Result<(), String> {
     let mut model: Option<PathBuf> = None;
     let mut json_out: Option<PathBuf> = None;
@@ -55,13 +77,6 @@ pub fn detect(args: &[String]) -> Result<(), String> {
             "--model" => model = Some(PathBuf::from(it.next().ok_or("--model needs a file")?)),
             "--json" => json_out = Some(PathBuf::from(it.next().ok_or("--json needs a file")?)),
             "--draw" => draw_dir = Some(PathBuf::from(it.next().ok_or("--draw needs a folder")?)),
-            "--cascades" => options.cascades = value(a, it.next())?,
-            "--filter" => options.filter_cascades = value(a, it.next())?,
-            "--stride" => options.stride_px = value(a, it.next())?,
-            "--scale-step" => options.scale_step = value(a, it.next())?,
-            "--min-score" => options.min_score = value(a, it.next())?,
-            "--max-people" => options.max_people = value(a, it.next())?,
-            "--seed" => options.online_seed = Some(value(a, it.next())?),
             "--from" => {
                 let from = PathBuf::from(it.next().ok_or("--from needs a pose-set file")?);
                 let folder = from.parent().map(Path::to_path_buf).unwrap_or_default();
@@ -69,6 +84,7 @@ pub fn detect(args: &[String]) -> Result<(), String> {
                     images.push((folder.join(&image.file), image.file));
                 }
             }
+            flag if detector_option(flag, &mut it, &mut options)? => {}
             flag if flag.starts_with("--") => return Err(format!("unknown option `{flag}`\n{}", crate::USAGE)),
             file => images.push((PathBuf::from(file), file.to_string())),
         }

@@ -7,9 +7,35 @@ use cascade_pose::model::cascades as blob;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+/// `bench --model FILE IMAGES... [--frames ROUNDS] [detector options]`.
+pub fn bench(args: &[String]) -> Result<(), String> {
+    let mut model: Option<PathBuf> = None;
+    let mut images: Vec<PathBuf> = Vec::new();
+    let mut options = DetectOptions::default();
+    let mut rounds = 200usize;
+    let mut it = args.iter();
+    while let Some(flag) = it.next() {
+        match flag.as_str() {
+            "--model" => model = Some(PathBuf::from(it.next().ok_or("--model needs a file")?)),
+            "--frames" => {
+                rounds = it
+                    .next()
+                    .and_then(|v| v.parse().ok())
+                    .filter(|&n| n > 0)
+                    .ok_or("--frames needs a positive integer")?
+            }
+            f if crate::detection::detector_option(f, &mut it, &mut options)? => {}
+            f if f.starts_with("--") => return Err(format!("unknown option `{f}`\n{}", crate::USAGE)),
+            file => images.push(PathBuf::from(file)),
+        }
+    }
+    let model = model.ok_or("bench needs --model FILE")?;
+    bench_detector(&model, &images, &options, rounds)
+}
+
 /// Times `rounds` passes over `images` (after one warm-up pass) and prints the median and 90th
 /// percentile ms of each stage, per image size.
-pub fn bench_detector(model: &Path, images: &[PathBuf], options: &DetectOptions, rounds: usize) -> Result<(), String> {
+fn bench_detector(model: &Path, images: &[PathBuf], options: &DetectOptions, rounds: usize) -> Result<(), String> {
     if images.is_empty() {
         return Err("bench --model needs at least one image (frames of the size to measure)".into());
     }
