@@ -191,7 +191,13 @@ pub fn row_votes(img: &GrayImage, y: usize, binning: &Binning, out: &mut [Vote])
     check_row(img, out)?;
     #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
     simd::row_votes(img, y, binning, out);
-    #[cfg(not(all(target_arch = "wasm32", target_feature = "simd128")))]
+    // SAFETY: SSE2 is part of the x86_64 baseline, so every x86_64 CPU has it.
+    #[cfg(target_arch = "x86_64")]
+    #[allow(unsafe_code)]
+    unsafe {
+        sse2::row_votes(img, y, binning, out)
+    };
+    #[cfg(not(any(all(target_arch = "wasm32", target_feature = "simd128"), target_arch = "x86_64")))]
     row_votes_scalar_unchecked(img, y, binning, out);
     Ok(())
 }
@@ -243,6 +249,114 @@ fn row_votes_scalar_unchecked(img: &GrayImage, y: usize, binning: &Binning, out:
     out[0] = edge(0);
     for (xi, o) in out.iter_mut().enumerate().skip(x.max(1)) {
         *o = edge(xi);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod sse2 {
+    //! The SSE2 twin of the scalar kernel (SSE2 is part of every x86_64): the same float operations
+    //! lane-wise, so the votes are bit-identical. The compiler does not vectorise the scalar
+    //! kernel's float-to-int casts (Rust's `as` saturates, SSE2's `cvttps2dq` does not), which left
+    //! native builds slower than the browser's simd128 one; here every value is in range of
+    //! `cvttps2dq` by construction (at most 255·√2·1024 units).
+    #![allow(unsafe_code)]
+    use super::{Binning, Vote, ATAN_C, VOTE_SCALE};
+    use crate::image::GrayImage;
+    use core::arch::x86_64::*;
+
+    /// Loads 4 consecutive bytes of `src` starting at `i` as four f32 lanes.
+    #[inline]
+    #[target_feature(enable = "sse2")]
+    fn load4(src: &[u8], i: usize) -> __m128 {
+        let b = &src[i..i + 4];
+        let packed = i32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+        let zero = _mm_setzero_si128();
+        let v = _mm_unpacklo_epi16(_mm_unpacklo_epi8(_mm_cvtsi32_si128(packed), zero), zero);
+        _mm_cvtepi32_ps(v)
+    }
+
+    /// `mask ? a : b` lane-wise.
+    #[inline]
+    #[target_feature(enable = "sse2")]
+    fn select(mask: __m128, a: __m128, b: __m128) -> __m128 {
+        _mm_or_ps(_mm_and_ps(mask, a), _mm_andnot_ps(mask, b))
+    }
+
+    #[inline]
+    #[target_feature(enable = "sse2")]
+    fn atan2(y: __m128, x: __m128) -> __m128 {
+        let sign = _mm_set1_ps(-0.0);
+        let ax = _mm_andnot_ps(sign, x);
+        let ay = _mm_andnot_ps(sign, y);
+        let num = _mm_min_ps(ax, ay);
+        let den = _mm_max_ps(_mm_max_ps(ax, ay), _mm_set1_ps(f32::MIN_POSITIVE));
+        let t = _mm_div_ps(num, den);
+        let s = _mm_mul_ps(t, t);
+        let mut r = _mm_set1_ps(ATAN_C[5]);
+        for c in [ATAN_C[4], ATAN_C[3], ATAN_C[2], ATAN_C[1], ATAN_C[0]] {
+            r = _mm_add_ps(_mm_mul_ps(r, s), _mm_set1_ps(c));
+        }
+        r = _mm_mul_ps(r, t);
+        let zero = _mm_setzero_ps();
+        r = select(_mm_cmpgt_ps(ay, ax), _mm_sub_ps(_mm_set1_ps(core::f32::consts::FRAC_PI_2), r), r);
+        r = select(_mm_cmplt_ps(x, zero), _mm_sub_ps(_mm_set1_ps(core::f32::consts::PI), r), r);
+        select(_mm_cmplt_ps(y, zero), _mm_xor_ps(r, sign), r)
+    }
+
+    #[target_feature(enable = "sse2")]
+    pub(super) fn row_votes(img: &GrayImage, y: usize, binning: &Binning, out: &mut [Vote]) {
+        let w = img.width();
+        let h = img.height();
+        let row = img.row(y);
+        let up = img.row(y.saturating_sub(1));
+        let down = img.row((y + 1).min(h - 1));
+        let range = if binning.signed { core::f32::consts::TAU } else { core::f32::consts::PI };
+        let range_v = _mm_set1_ps(range);
+        let inv_w = _mm_set1_ps(binning.inv_bin_width);
+        let bins_v = _mm_set1_epi32(binning.bins as i32);
+        let half = _mm_set1_ps(0.5);
+        let zero = _mm_setzero_ps();
+        let scale = _mm_set1_ps(VOTE_SCALE);
+        let (mut b0s, mut w0s, mut w1s) = ([0u32; 4], [0u32; 4], [0u32; 4]);
+        // Interior pixels 1..w-1 four at a time; the edges and the tail go through the scalar code.
+        let mut x = 1;
+        while x + 4 < w {
+            let gx = _mm_sub_ps(load4(row, x + 1), load4(row, x - 1));
+            let gy = _mm_sub_ps(load4(down, x), load4(up, x));
+            let m = _mm_sqrt_ps(_mm_add_ps(_mm_mul_ps(gx, gx), _mm_mul_ps(gy, gy)));
+            let mut a = atan2(gy, gx);
+            a = select(_mm_cmplt_ps(a, zero), _mm_add_ps(a, range_v), a);
+            let p = _mm_sub_ps(_mm_mul_ps(a, inv_w), half);
+            // p >= -0.5: floor(p) is -1 below 0 and the truncation above.
+            let negative = _mm_castps_si128(_mm_cmplt_ps(p, zero));
+            let fl = _mm_or_si128(_mm_andnot_si128(negative, _mm_cvttps_epi32(p)), negative);
+            let frac = _mm_sub_ps(p, _mm_cvtepi32_ps(fl));
+            let b0 = _mm_add_epi32(fl, _mm_and_si128(negative, bins_v));
+            let total = _mm_cvttps_epi32(_mm_add_ps(_mm_mul_ps(m, scale), half));
+            let w1 = _mm_cvttps_epi32(_mm_add_ps(_mm_mul_ps(frac, _mm_cvtepi32_ps(total)), half));
+            let w0 = _mm_sub_epi32(total, w1);
+            // SAFETY: each store writes 16 bytes into a [u32; 4]; unaligned stores need no alignment.
+            unsafe {
+                _mm_storeu_si128(b0s.as_mut_ptr().cast(), b0);
+                _mm_storeu_si128(w0s.as_mut_ptr().cast(), w0);
+                _mm_storeu_si128(w1s.as_mut_ptr().cast(), w1);
+            }
+            for (k, o) in out[x..x + 4].iter_mut().enumerate() {
+                *o = Vote { bin: b0s[k], w0: w0s[k], w1: w1s[k] };
+            }
+            x += 4;
+        }
+        let mut scalar = |x: usize| {
+            let xl = x.saturating_sub(1);
+            let xr = (x + 1).min(w - 1);
+            let gx = f32::from(row[xr]) - f32::from(row[xl]);
+            let gy = f32::from(down[x]) - f32::from(up[x]);
+            out[x] = binning.vote(gx, gy);
+        };
+        scalar(0);
+        for xi in x.max(1)..w {
+            scalar(xi);
+        }
     }
 }
 
@@ -462,5 +576,38 @@ mod tests {
         }
         let mut short = vec![Vote::default(); w - 1];
         assert!(matches!(row_votes(&img, 0, &unsigned9(), &mut short), Err(Error::OutputLength { .. })));
+    }
+    #[test]
+    fn the_dispatched_kernel_matches_the_scalar_one_for_every_gradient() {
+        // Row 1 of a 3-row image: gx = mid[x+1] - mid[x-1], gy = down[x] - up[x]. Every (gx, gy)
+        // in [-255, 255]² once, 4 pixels at a time plus the edges, over many images.
+        let w = 1024;
+        let (mut fast, mut scalar) = (vec![Vote::default(); w], vec![Vote::default(); w]);
+        let binnings = [unsigned9(), Binning::from_options(&BinningOptions { bins: 12, signed: true }).unwrap()];
+        let mut pairs = (-255i32..=255).flat_map(|gx| (-255i32..=255).map(move |gy| (gx, gy)));
+        let mut done = false;
+        while !done {
+            let mut px = vec![0u8; 3 * w];
+            // Pixels 2, 6, 10, ... get a chosen gradient: their left/right neighbours and the
+            // pixels above and below are set (and no chosen pixel's neighbours overlap another's).
+            for x in (2..w - 2).step_by(4) {
+                let Some((gx, gy)) = pairs.next() else {
+                    done = true;
+                    break;
+                };
+                let (l, r) = if gx >= 0 { (0, gx) } else { (-gx, 0) };
+                let (u, d) = if gy >= 0 { (0, gy) } else { (-gy, 0) };
+                px[w + x - 1] = l as u8;
+                px[w + x + 1] = r as u8;
+                px[x] = u as u8;
+                px[2 * w + x] = d as u8;
+            }
+            let img = GrayImage::from_vec(w, 3, px).unwrap();
+            for b in &binnings {
+                row_votes(&img, 1, b, &mut fast).unwrap();
+                row_votes_scalar(&img, 1, b, &mut scalar).unwrap();
+                assert_eq!(fast, scalar);
+            }
+        }
     }
 }
