@@ -155,30 +155,32 @@ impl GrayImage {
     /// Resamples `src` into `self` at `self`'s current size with bilinear interpolation between pixel
     /// centres (edge pixels replicated). Meant for downscaling by factors up to 2 (pyramid steps);
     /// larger factors alias.
+    ///
+    /// Fixed point: source positions in 16.16, weights in 1/256, rounded once at the end; integer
+    /// arithmetic, so every platform gets the same pixels.
     pub fn resample_from(&mut self, src: &GrayImage) {
         let (sw, sh) = (src.width, src.height);
         if self.width == 0 || self.height == 0 || sw == 0 || sh == 0 {
             return;
         }
-        let sx = sw as f32 / self.width as f32;
-        let sy = sh as f32 / self.height as f32;
-        let max_x = (sw - 1) as f32;
-        let max_y = (sh - 1) as f32;
+        // Position of destination pixel centre i in the source, 16.16: (i + 0.5) * s - 0.5,
+        // clamped to the first and last pixel centres.
+        let position = |i: usize, src_len: usize, dst_len: usize| -> (usize, usize, u32) {
+            let p = ((2 * i as i64 + 1) * ((src_len as i64) << 16) / (2 * dst_len as i64) - (1 << 15))
+                .clamp(0, ((src_len as i64) - 1) << 16);
+            let p0 = (p >> 16) as usize;
+            (p0, (p0 + 1).min(src_len - 1), ((p >> 8) & 0xFF) as u32)
+        };
+        let dw = self.width;
         for y in 0..self.height {
-            let fy = ((y as f32 + 0.5) * sy - 0.5).clamp(0.0, max_y);
-            let y0 = fy as usize;
-            let y1 = (y0 + 1).min(sh - 1);
-            let wy = fy - y0 as f32;
+            let (y0, y1, wy) = position(y, sh, self.height);
             let (r0, r1) = (src.row(y0), src.row(y1));
             let out = &mut self.data[y * self.width..(y + 1) * self.width];
             for (x, o) in out.iter_mut().enumerate() {
-                let fx = ((x as f32 + 0.5) * sx - 0.5).clamp(0.0, max_x);
-                let x0 = fx as usize;
-                let x1 = (x0 + 1).min(sw - 1);
-                let wx = fx - x0 as f32;
-                let top = f32::from(r0[x0]) + (f32::from(r0[x1]) - f32::from(r0[x0])) * wx;
-                let bottom = f32::from(r1[x0]) + (f32::from(r1[x1]) - f32::from(r1[x0])) * wx;
-                *o = (top + (bottom - top) * wy + 0.5) as u8;
+                let (x0, x1, wx) = position(x, sw, dw);
+                let top = u32::from(r0[x0]) * (256 - wx) + u32::from(r0[x1]) * wx;
+                let bottom = u32::from(r1[x0]) * (256 - wx) + u32::from(r1[x1]) * wx;
+                *o = ((top * (256 - wy) + bottom * wy + (1 << 15)) >> 16) as u8;
             }
         }
     }
