@@ -117,6 +117,8 @@ pub struct Detector {
     votes: Vec<u32>,
     /// Windows classified in the last frame, and of those how many got past the filter.
     pub windows: (usize, usize),
+    /// Rejector evaluations (blocks read) in the last frame: the scan's and the refinement's.
+    pub evaluations: usize,
 }
 
 impl Detector {
@@ -180,6 +182,7 @@ impl Detector {
             kept: Vec::new(),
             votes: Vec::new(),
             windows: (0, 0),
+            evaluations: 0,
         })
     }
 
@@ -203,12 +206,14 @@ impl Detector {
                 let n = if first > 0 { first } else { o.cascades };
                 let v = self.model.classify_random(hist, (x, y), n, usize::MAX, &mut rng, &mut self.scratch)?;
                 self.votes.copy_from_slice(v);
+                self.evaluations += self.scratch.evaluated;
                 if first > 0 {
                     if best_class(&self.votes).is_none() {
                         return Ok(0.0);
                     }
                     let v = self.model.classify_random(hist, (x, y), rest, usize::MAX, &mut rng, &mut self.scratch)?;
                     self.votes.iter_mut().zip(v).for_each(|(a, b)| *a += b);
+                    self.evaluations += self.scratch.evaluated;
                 }
             }
             None => {
@@ -218,6 +223,7 @@ impl Detector {
                 if first > 0 {
                     if best_class(v).is_none() {
                         self.votes.fill(0);
+                        self.evaluations += self.scratch.evaluated;
                         return Ok(0.0);
                     }
                     let v = self.model.classify_more(ensemble, hist, (x, y), first..o.cascades, &mut self.scratch)?;
@@ -225,6 +231,8 @@ impl Detector {
                 } else {
                     self.votes.copy_from_slice(v);
                 }
+                // classify_more keeps counting from the first call.
+                self.evaluations += self.scratch.evaluated;
             }
         }
         Ok(self.votes.iter().copied().max().unwrap_or(0) as f32 / o.cascades as f32)
@@ -303,6 +311,7 @@ impl Detector {
     pub fn scan(&mut self) -> Result<()> {
         self.candidates.clear();
         self.windows = (0, 0);
+        self.evaluations = 0;
         let levels = self.pyramid.levels().len().min(self.hists.len());
         let stride = self.options.stride_px;
         // Room for every window as a candidate, so that a frame of a seen size never allocates.

@@ -67,14 +67,23 @@ fn bench_detector(model: &Path, images: &[PathBuf], options: &DetectOptions, rou
         options.online_seed.map_or("stored ensemble".to_string(), |s| format!("on-line cascades (seed {s})"))
     );
     println!(
-        "{:<10} {:>16} {:>16} {:>16} {:>16} {:>16} {:>9} {:>8} {:>7}",
-        "frame", "pyramid ms", "histograms ms", "cascades ms", "peaks ms", "total ms", "windows", "passed", "people"
+        "{:<10} {:>16} {:>16} {:>16} {:>16} {:>16} {:>9} {:>8} {:>10} {:>7}",
+        "frame",
+        "pyramid ms",
+        "histograms ms",
+        "cascades ms",
+        "peaks ms",
+        "total ms",
+        "windows",
+        "passed",
+        "blocks/win",
+        "people"
     );
     let mut detector = Detector::new(cascades, options).map_err(|e| e.to_string())?;
     let mut found = Vec::with_capacity(options.max_people);
     for size in sizes {
         let mut times: [Vec<f64>; 5] = Default::default();
-        let (mut windows, mut passed, mut people, mut n) = (0usize, 0usize, 0usize, 0usize);
+        let (mut windows, mut passed, mut people, mut n, mut blocks) = (0usize, 0usize, 0usize, 0usize, 0usize);
         for round in 0..=rounds {
             for frame in frames.iter().filter(|f| (f.width(), f.height()) == size) {
                 let t0 = Instant::now();
@@ -96,6 +105,7 @@ fn bench_detector(model: &Path, images: &[PathBuf], options: &DetectOptions, rou
                 }
                 windows += detector.windows.0;
                 passed += detector.windows.1;
+                blocks += detector.evaluations;
                 people += found.len();
                 n += 1;
             }
@@ -105,7 +115,7 @@ fn bench_detector(model: &Path, images: &[PathBuf], options: &DetectOptions, rou
             format!("{p50:.2} / {p90:.2}")
         };
         println!(
-            "{:<10} {:>16} {:>16} {:>16} {:>16} {:>16} {:>9} {:>8} {:>7.2}",
+            "{:<10} {:>16} {:>16} {:>16} {:>16} {:>16} {:>9} {:>8} {:>10.2} {:>7.2}",
             format!("{}x{}", size.0, size.1),
             cell(&times[0]),
             cell(&times[1]),
@@ -114,6 +124,7 @@ fn bench_detector(model: &Path, images: &[PathBuf], options: &DetectOptions, rou
             cell(&times[4]),
             windows / n.max(1),
             passed / n.max(1),
+            blocks as f64 / windows.max(1) as f64,
             people as f64 / n.max(1) as f64
         );
     }
