@@ -44,6 +44,10 @@ pub struct DetectOptions {
     pub max_people: usize,
     /// Draw each window's cascades on line from this seed (eq. 7.3), or use the stored ensemble.
     pub online_seed: Option<u64>,
+    /// The height of the smallest person looked for, head top to ground, in frame pixels, in
+    /// [32, 192]. 96 by default: the window's body at the frame's own scale; below 96 the frame is
+    /// enlarged first (4 times the pixels at 48), above it shrunk (faster, small people missed).
+    pub min_height_px: f32,
     /// Pixels of replicated border added around the frame before scanning, so that people whose
     /// window would reach past the frame's edge (a person filling a small photo) can be found.
     /// 0 by default: a border costs scanning a larger frame.
@@ -61,6 +65,7 @@ impl Default for DetectOptions {
             max_overlap: 0.3,
             max_people: 16,
             online_seed: None,
+            min_height_px: BODY_HEIGHT_PX,
             border_px: 0,
         }
     }
@@ -161,6 +166,13 @@ impl Detector {
         if o.max_people == 0 {
             return invalid("max_people", "0".into(), "at least 1");
         }
+        if !(32.0..=192.0).contains(&o.min_height_px) {
+            return invalid(
+                "min_height_px",
+                o.min_height_px.to_string(),
+                "32 to 192 px (twice to a third of the window's body)",
+            );
+        }
         if o.border_px > crate::image::MAX_FRAME_SIDE_PX {
             return invalid("border_px", o.border_px.to_string(), "at most 8192 px");
         }
@@ -168,6 +180,7 @@ impl Detector {
             scale_step: o.scale_step,
             min_width_px: WINDOW_WIDTH_PX,
             min_height_px: WINDOW_HEIGHT_PX,
+            first_scale: o.min_height_px / BODY_HEIGHT_PX,
             ..PyramidOptions::default()
         })?;
         Ok(Self {
@@ -238,14 +251,15 @@ impl Detector {
         Ok(self.votes.iter().copied().max().unwrap_or(0) as f32 / o.cascades as f32)
     }
 
-    /// Finds the people in `frame`, strongest first, written to `out` (cleared first): the four
-    /// stages [`Detector::build_pyramid`], [`Detector::compute_histograms`], [`Detector::scan`] and
-    /// [`Detector::peaks`] in turn (call them one by one to time them).
+    /// Finds the people in `frame`, strongest first, written to `out` (cleared on success): the
+    /// four stages [`Detector::build_pyramid`], [`Detector::compute_histograms`],
+    /// [`Detector::scan`] and [`Detector::peaks`] in turn (call them one by one to time them).
     ///
     /// # Errors
-    /// The errors of classification (none for a valid detector and frame), and
-    /// [`Error::InvalidFrameSize`] for a frame that its border makes too large. A frame smaller
-    /// than the window has no level and gives no detection.
+    /// Those of [`Detector::build_pyramid`] (a frame shorter than `min_height_px`, or one that its
+    /// border makes too large), which leave `out` and the detector as they were; classification
+    /// errors (none for a valid detector). A frame that holds the smallest person but not the
+    /// 96x160 window at any level gives no detection.
     ///
     /// # Allocations
     /// Only while the frame is larger than any before it; `out` keeps its capacity (give it room
@@ -260,19 +274,29 @@ impl Detector {
     /// Stage 1: the frame (with its border) and its scale pyramid.
     ///
     /// # Errors
-    /// [`Error::InvalidFrameSize`] for a frame that its border makes larger than 8192 px a side.
+    /// [`Error::InvalidOption`] for a frame shorter than `min_height_px` (no person sought fits in
+    /// it), [`Error::FrameSize`] for a frame that its border makes larger than 8192 px a side.
+    /// Either way the detector is left as it was.
     pub fn build_pyramid(&mut self, frame: &GrayImage) -> Result<()> {
+        if (frame.height() as f32) < self.options.min_height_px {
+            return Err(Error::InvalidOption {
+                name: "min_height_px",
+                value: format!("{} (the frame is {}x{})", self.options.min_height_px, frame.width(), frame.height()),
+                expected: "at most the frame's height: the smallest person sought must fit in the frame",
+            });
+        }
+        let b = self.options.border_px;
+        let (bw, bh) = (frame.width() + 2 * b, frame.height() + 2 * b);
+        crate::image::check_frame_size(bw, bh)?;
         self.candidates.clear();
         self.kept.clear();
         self.windows = (0, 0);
-        let b = self.options.border_px;
         if b == 0 {
             self.base = (frame.width(), frame.height());
             self.pyramid.build(frame);
             return Ok(());
         }
-        let (w, h) = (frame.width() + 2 * b, frame.height() + 2 * b);
-        crate::image::check_frame_size(w, h)?;
+        let (w, h) = (bw, bh);
         self.bordered.resize(w, h)?;
         let (fw, fh) = (frame.width(), frame.height());
         let data = self.bordered.data_mut();
@@ -560,8 +584,13 @@ mod tests {
         assert_eq!((px[(108 - wy) * 96 + (144 - wx)], px[(108 - wy) * 96 + (146 - wx)]), (30, 220));
         assert!(d.window_pixels((0, 250, 0), &mut px).is_err());
         assert!(d.window_pixels((9, 0, 0), &mut px).is_err());
-        // A frame smaller than the window has no level: no detection, no error.
-        d.detect(&GrayImage::from_vec(50, 50, vec![0; 2500]).unwrap(), &mut out).unwrap();
+        // A frame shorter than the smallest person sought is an error that changes nothing; one
+        // that holds such a person but not the window has no level and no detection.
+        let before = out.clone();
+        let err = d.detect(&GrayImage::from_vec(50, 50, vec![0; 2500]).unwrap(), &mut out).unwrap_err();
+        assert!(err.to_string().contains("min_height_px"), "{err}");
+        assert_eq!(out, before);
+        d.detect(&GrayImage::from_vec(60, 100, vec![0; 6000]).unwrap(), &mut out).unwrap();
         assert!(out.is_empty());
     }
 
@@ -622,6 +651,9 @@ mod tests {
             DetectOptions { min_score: 0.0, ..options() },
             DetectOptions { max_overlap: -0.1, ..options() },
             DetectOptions { max_people: 0, ..options() },
+            DetectOptions { min_height_px: f32::NAN, ..options() },
+            DetectOptions { min_height_px: 20.0, ..options() },
+            DetectOptions { min_height_px: 200.0, ..options() },
         ];
         for o in bad {
             assert!(matches!(Detector::new(model(), &o), Err(Error::InvalidOption { .. })), "{o:?}");

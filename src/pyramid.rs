@@ -1,6 +1,7 @@
 //! The scale pyramid: the frame at successively smaller sizes, so a fixed-size detection window sees
-//! people of every height (thesis sect. 7.2). Level 0 is the frame itself; level i is level i-1
-//! shrunk by `scale_step`, down to the smallest size that still holds the window.
+//! people of every height (thesis sect. 7.2). Level 0 is the frame shrunk by `first_scale` (the frame
+//! itself at 1, enlarged below 1, so that people smaller than the window are found); level i is
+//! level i-1 shrunk by `scale_step`, down to the smallest size that still holds the window.
 
 use crate::error::{Error, Result};
 use crate::image::GrayImage;
@@ -17,12 +18,14 @@ pub struct PyramidOptions {
     pub min_height_px: usize,
     /// The most levels built, whatever the frame size.
     pub max_levels: usize,
+    /// Frame pixels per pixel of level 0, in [1/3, 2]: below 1 level 0 is the frame enlarged.
+    pub first_scale: f32,
 }
 
 impl Default for PyramidOptions {
     fn default() -> Self {
         // 96x160 is the aligned training window of the CVPR 2008 paper behind ch. 6-7.
-        Self { scale_step: 1.2, min_width_px: 96, min_height_px: 160, max_levels: 32 }
+        Self { scale_step: 1.2, min_width_px: 96, min_height_px: 160, max_levels: 32, first_scale: 1.0 }
     }
 }
 
@@ -33,6 +36,7 @@ pub struct PyramidSpec {
     min_width_px: usize,
     min_height_px: usize,
     max_levels: usize,
+    first_scale: f32,
 }
 
 /// The largest `max_levels` accepted: 1.05^64 is already a 22x size range.
@@ -73,11 +77,21 @@ impl PyramidSpec {
                 expected: "1..=64",
             });
         }
+        // Bilinear resampling aliases beyond a factor of 2; below 1/3 the enlarged frame is mostly
+        // interpolation and 9 times the work.
+        if !(options.first_scale >= 1.0 / 3.0 - 1e-6 && options.first_scale <= 2.0) {
+            return Err(Error::InvalidOption {
+                name: "first_scale",
+                value: options.first_scale.to_string(),
+                expected: "frame pixels per level-0 pixel in [1/3, 2]",
+            });
+        }
         Ok(Self {
             scale_step: step,
             min_width_px: options.min_width_px,
             min_height_px: options.min_height_px,
             max_levels: options.max_levels,
+            first_scale: options.first_scale,
         })
     }
 
@@ -91,7 +105,7 @@ impl PyramidSpec {
     /// smaller than the minimum size or after `max_levels`. Empty if the frame itself is too small.
     pub fn level_sizes(&self, width: usize, height: usize, out: &mut Vec<(usize, usize)>) {
         out.clear();
-        let mut scale = 1.0f64;
+        let mut scale = f64::from(self.first_scale);
         while out.len() < self.max_levels {
             let w = (width as f64 / scale).round() as usize;
             let h = (height as f64 / scale).round() as usize;
@@ -140,7 +154,8 @@ impl Pyramid {
                 return;
             }
             match done.last() {
-                None => level.data_mut().copy_from_slice(base.data()),
+                None if (w, h) == (base.width(), base.height()) => level.data_mut().copy_from_slice(base.data()),
+                None => level.resample_from(base),
                 Some(prev) => level.resample_from(prev),
             }
         }
@@ -174,10 +189,37 @@ mod tests {
             PyramidOptions { min_width_px: 0, ..Default::default() },
             PyramidOptions { max_levels: 0, ..Default::default() },
             PyramidOptions { max_levels: 65, ..Default::default() },
+            PyramidOptions { first_scale: 0.3, ..Default::default() },
+            PyramidOptions { first_scale: 2.5, ..Default::default() },
+            PyramidOptions { first_scale: f32::NAN, ..Default::default() },
         ];
         for options in bad {
             assert!(matches!(PyramidSpec::from_options(&options), Err(Error::InvalidOption { .. })), "{options:?}");
         }
+    }
+
+    #[test]
+    fn a_first_scale_below_one_enlarges_level_zero() {
+        let spec = PyramidSpec::from_options(&PyramidOptions {
+            scale_step: 2.0,
+            min_width_px: 10,
+            min_height_px: 10,
+            max_levels: 32,
+            first_scale: 0.5,
+        })
+        .unwrap();
+        let mut sizes = Vec::new();
+        spec.level_sizes(40, 20, &mut sizes);
+        assert_eq!(sizes, vec![(80, 40), (40, 20), (20, 10)]);
+        let mut p = Pyramid::new(spec);
+        let ramp: Vec<u8> = (0..800).map(|i| (i % 40 * 5) as u8).collect();
+        p.build(&GrayImage::from_vec(40, 20, ramp).unwrap());
+        assert_eq!(p.levels().len(), 3);
+        assert_eq!((p.levels()[0].width(), p.levels()[0].height()), (80, 40));
+        // Enlarged 2x: level-0 pixels 2k and 2k+1 straddle frame pixel k.
+        assert_eq!(p.scale(0, 40, 20), Some((0.5, 0.5)));
+        let row = p.levels()[0].row(10);
+        assert!(row[41] > row[39] && row[79] >= row[78], "{row:?}");
     }
 
     #[test]
@@ -187,6 +229,7 @@ mod tests {
             min_width_px: 10,
             min_height_px: 10,
             max_levels: 32,
+            first_scale: 1.0,
         })
         .unwrap();
         let mut sizes = Vec::new();
@@ -203,6 +246,7 @@ mod tests {
             min_width_px: 8,
             min_height_px: 8,
             max_levels: 32,
+            first_scale: 1.0,
         })
         .unwrap();
         let mut pyramid = Pyramid::new(spec);

@@ -63,12 +63,14 @@ pub(crate) const USAGE: &str = "usage:
       per joint group, and ms per image if the predictions have it (needs --features train)
   cascade-pose detect [IMAGES...] [--from A.json] --model FILE --json OUT.json [--draw DIR] [--cascades N]
                       [--filter N] [--stride PX] [--scale-step S] [--min-score F] [--max-people N] [--seed N]
-                      [--border PX]
+                      [--border PX] [--min-height PX]
       people in image files: boxes, scores, 13 joints, viewpoint and phase as pose-set JSON, with ms
       per image; --from adds the images of a pose-set file, in its order and with its `file` strings
       (relative ones are opened from the file's folder), so that `eval --annotations A.json` can
       score the output; --draw writes each image with its people drawn; --seed draws the cascades
-      on line; --border adds PX of replicated border so that people filling the image are found (needs --features train for the image decoders; the model must be trained with
+      on line; --border adds PX of replicated border so that people filling the image are found;
+      --min-height is the smallest person sought (32-192 px, default 96; below 96 the image is
+      enlarged) (needs --features train for the image decoders; the model must be trained with
       --background)
   cascade-pose version";
 

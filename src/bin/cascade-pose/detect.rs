@@ -42,7 +42,7 @@ fn draw(rgb: &mut image::RgbImage, people: &[Person], out: &Path) -> Result<(), 
 }
 
 /// Reads one detector option (`--cascades N`, `--filter N`, `--stride PX`, `--scale-step S`,
-/// `--min-score F`, `--max-people N`, `--seed N`, `--border PX`) into `options`; false if `flag` is
+/// `--min-score F`, `--max-people N`, `--seed N`, `--border PX`, `--min-height PX`) into `options`; false if `flag` is
 /// none of them. Shared by `detect` and `bench --model`.
 pub fn detector_option<'a>(
     flag: &str,
@@ -58,6 +58,7 @@ pub fn detector_option<'a>(
         "--max-people" => options.max_people = value(flag, it.next())?,
         "--seed" => options.online_seed = Some(value(flag, it.next())?),
         "--border" => options.border_px = value(flag, it.next())?,
+        "--min-height" => options.min_height_px = value(flag, it.next())?,
         _ => return Ok(false),
     }
     Ok(true)
