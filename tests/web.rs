@@ -134,6 +134,13 @@ fn the_pose_detector_returns_named_keypoints_and_rejects_bad_input() {
     let poses = d.detect_rgba(&frame(w, h, 10), w as f64, h as f64).unwrap();
     let poses: js_sys::Array = poses.dyn_into().unwrap();
     assert!(d.windows() > 0 && d.last_ms() >= 0.0);
+    let stages = d.stage_ms().unwrap();
+    for stage in ["gray", "pyramid", "histograms", "cascades", "peaks"] {
+        let ms = js_sys::Reflect::get(&stages, &stage.into()).unwrap().as_f64().unwrap();
+        assert!(ms >= 0.0 && ms <= d.last_ms() + 1e-9, "{stage}: {ms}");
+    }
+    assert!(PoseDetector::new(blob, options(r#"{"borderPx": 16}"#)).is_ok());
+    assert!(PoseDetector::new(blob, options(r#"{"borderPx": -1}"#)).is_err());
     for p in poses.iter() {
         let keypoints: js_sys::Array = js_sys::Reflect::get(&p, &"keypoints".into()).unwrap().dyn_into().unwrap();
         assert_eq!(keypoints.length(), 13);
@@ -152,4 +159,24 @@ fn the_pose_detector_returns_named_keypoints_and_rejects_bad_input() {
     assert!(PoseDetector::new(blob, options(r#"{"stride": 8}"#)).is_err());
     assert!(PoseDetector::new(blob, options(r#"{"cascades": 0}"#)).is_err());
     assert!(d.detect_rgba(&[0; 10], 2.0, 2.0).is_err());
+}
+
+#[path = "support/frames.rs"]
+mod frames;
+
+/// The shipped detector finds, in the browser, the same people as natively: the detections on the
+/// golden frame equal the file `tests/detect_golden.rs` checks (stored and on-line cascades).
+#[wasm_bindgen_test]
+fn the_shipped_detector_finds_the_golden_people_in_the_browser() {
+    use cascade_pose::detect::Detector;
+    let (w, h, px) = frames::pgm(frames::PEOPLE_PGM);
+    let frame = GrayImage::from_vec(w, h, px.to_vec()).unwrap();
+    let mut text = String::new();
+    for (run, options) in frames::golden_options() {
+        let model = cascade_pose::model::cascades::from_bytes(include_bytes!("../models/cascades-v2.bin")).unwrap();
+        let mut found = Vec::new();
+        Detector::new(model, &options).unwrap().detect(&frame, &mut found).unwrap();
+        text += &frames::describe(run, &found);
+    }
+    assert_eq!(text, frames::GOLDEN);
 }
