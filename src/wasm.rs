@@ -254,11 +254,33 @@ struct JsDetectOptions {
     max_overlap: Option<f32>,
     max_people: Option<f64>,
     seed: Option<f64>,
+    border_px: Option<f64>,
+    min_height_px: Option<f32>,
 }
 
 impl JsDetectOptions {
-    const KEYS: &'static [&'static str] =
-        &["stridePx", "scaleStep", "cascades", "filterCascades", "minScore", "maxOverlap", "maxPeople", "seed"];
+    const KEYS: &'static [&'static str] = &[
+        "stridePx",
+        "scaleStep",
+        "cascades",
+        "filterCascades",
+        "minScore",
+        "maxOverlap",
+        "maxPeople",
+        "seed",
+        "borderPx",
+        "minHeightPx",
+    ];
+}
+
+/// Milliseconds of each stage of the last `PoseDetector.detect()`.
+#[derive(Debug, Default, Clone, Copy, Serialize)]
+struct JsStageMs {
+    gray: f64,
+    pyramid: f64,
+    histograms: f64,
+    cascades: f64,
+    peaks: f64,
 }
 
 /// One keypoint of a pose, named as in the library's skeleton.
@@ -340,13 +362,17 @@ pub struct PoseDetector {
     gray: GrayImage,
     found: Vec<Detection>,
     ms: f64,
+    stages: JsStageMs,
     clock: Clock,
 }
 
 #[wasm_bindgen]
 impl PoseDetector {
     /// `new PoseDetector(modelBytes, {stridePx = 8, scaleStep = 1.2, cascades = 100,
-    /// filterCascades = 10, minScore = 0.2, maxOverlap = 0.3, maxPeople = 16, seed})`. Throws on a
+    /// filterCascades = 10, minScore = 0.2, maxOverlap = 0.3, maxPeople = 16, seed, borderPx = 0,
+    /// minHeightPx = 96})` (`seed`: cascades drawn on line; `borderPx`: a replicated border so that
+    /// people filling the frame are found; `minHeightPx`: the smallest person sought, 32-192 px).
+    /// Throws on a
     /// bad model (naming what is wrong with it) or an invalid or unknown option.
     #[wasm_bindgen(constructor)]
     pub fn new(model: &[u8], options: JsValue) -> Result<PoseDetector, JsError> {
@@ -371,6 +397,8 @@ impl PoseDetector {
             max_overlap: opts.max_overlap.unwrap_or(d.max_overlap),
             max_people: opts.max_people.map(|v| to_index("maxPeople", v)).transpose()?.unwrap_or(d.max_people),
             online_seed: opts.seed.map(|v| to_index("seed", v)).transpose()?.map(|v| v as u64),
+            border_px: opts.border_px.map(|v| to_index("borderPx", v)).transpose()?.unwrap_or(d.border_px),
+            min_height_px: opts.min_height_px.unwrap_or(d.min_height_px),
         };
         let model = crate::model::cascades::from_bytes(model).map_err(js_error)?;
         let found = Vec::with_capacity(options.max_people);
@@ -381,6 +409,7 @@ impl PoseDetector {
             gray: GrayImage::default(),
             found,
             ms: 0.0,
+            stages: JsStageMs::default(),
             clock: Clock::new(),
         })
     }
@@ -413,8 +442,18 @@ impl PoseDetector {
         let t0 = self.clock.now_ms();
         let view = RgbaView::new(&self.rgba, self.size.0, self.size.1).map_err(js_error)?;
         self.gray.set_from_rgba(&view);
-        self.detector.detect(&self.gray, &mut self.found).map_err(js_error)?;
-        self.ms = self.clock.now_ms() - t0;
+        let t1 = self.clock.now_ms();
+        self.detector.build_pyramid(&self.gray).map_err(js_error)?;
+        let t2 = self.clock.now_ms();
+        self.detector.compute_histograms();
+        let t3 = self.clock.now_ms();
+        self.detector.scan().map_err(js_error)?;
+        let t4 = self.clock.now_ms();
+        self.detector.peaks(&mut self.found).map_err(js_error)?;
+        let t5 = self.clock.now_ms();
+        self.stages =
+            JsStageMs { gray: t1 - t0, pyramid: t2 - t1, histograms: t3 - t2, cascades: t4 - t3, peaks: t5 - t4 };
+        self.ms = t5 - t0;
         let poses: Vec<JsPose> = self.found.iter().map(JsPose::from).collect();
         serde_wasm_bindgen::to_value(&poses).map_err(|e| JsError::new(&e.to_string()))
     }
@@ -440,6 +479,13 @@ impl PoseDetector {
     #[wasm_bindgen(getter)]
     pub fn windows(&self) -> usize {
         self.detector.windows.0
+    }
+
+    /// Milliseconds of each stage of the last `detect()`: `{gray, pyramid, histograms, cascades,
+    /// peaks}` (the cascades stage is the scan; peaks is refinement, suppression and poses).
+    #[wasm_bindgen(js_name = stageMs)]
+    pub fn stage_ms(&self) -> Result<JsValue, JsError> {
+        serde_wasm_bindgen::to_value(&self.stages).map_err(|e| JsError::new(&e.to_string()))
     }
 
     /// The skeleton's bones as pairs of keypoint indices, flattened: `[a0, b0, a1, b1, ...]`.
