@@ -55,6 +55,11 @@ fn stages(c: &mut Criterion) {
         group.bench_function(BenchmarkId::new("gradients+integral", &label), |b| {
             b.iter(|| ih.compute(black_box(&gray)))
         });
+        // The detector's models read a 4 px grid: the same votes, a table 16 times smaller.
+        let mut grid4 = IntegralHistogram::with_grid(binning, 4).unwrap();
+        group.bench_function(BenchmarkId::new("gradients+integral, 4 px grid", &label), |b| {
+            b.iter(|| grid4.compute(black_box(&gray)))
+        });
         let shapes: Vec<BlockShape> = BlockShape::thesis_space().collect();
         let mut desc = vec![0.0f32; 3 * 3 * 9];
         let positions: Vec<(usize, usize)> =

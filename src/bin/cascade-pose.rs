@@ -63,7 +63,7 @@ pub(crate) const USAGE: &str = "usage:
       per joint group, and ms per image if the predictions have it (needs --features train)
   cascade-pose detect [IMAGES...] [--from A.json] --model FILE --json OUT.json [--draw DIR] [--cascades N]
                       [--filter N] [--stride PX] [--scale-step S] [--min-score F] [--max-people N] [--seed N]
-                      [--border PX] [--min-height PX]
+                      [--max-overlap F] [--border PX] [--min-height PX]
       people in image files: boxes, scores, 13 joints, viewpoint and phase as pose-set JSON, with ms
       per image; --from adds the images of a pose-set file, in its order and with its `file` strings
       (relative ones are opened from the file's folder), so that `eval --annotations A.json` can

@@ -28,6 +28,9 @@
 //! - [`cascades`]: training the ensemble of randomized cascades and measuring a model (sect. 6.3-6.5).
 //! - [`baselines`], [`forest`], [`psh`]: the thesis's baselines (one-vs-all SVMs, random forest,
 //!   parameter-sensitive hashing) on dense HOG grids, in the same harness (sect. 6.5).
+//! - [`hard_negatives`]: mining false detections on background photos (sect. 7.2).
+//! - [`scoring`]: detections and poses scored against annotations (AP@0.5, detection rate, false
+//!   positives per image, PCK@0.2 of the torso, joint error), for `cascade-pose eval`.
 //! - [`rng`]: the seeded generator every random choice draws from (now in the core, re-exported).
 
 pub mod baselines;

@@ -42,7 +42,7 @@ fn draw(rgb: &mut image::RgbImage, people: &[Person], out: &Path) -> Result<(), 
 }
 
 /// Reads one detector option (`--cascades N`, `--filter N`, `--stride PX`, `--scale-step S`,
-/// `--min-score F`, `--max-people N`, `--seed N`, `--border PX`, `--min-height PX`) into `options`; false if `flag` is
+/// `--min-score F`, `--max-people N`, `--max-overlap F`, `--seed N`, `--border PX`, `--min-height PX`) into `options`; false if `flag` is
 /// none of them. Shared by `detect` and `bench --model`.
 pub fn detector_option<'a>(
     flag: &str,
@@ -56,6 +56,7 @@ pub fn detector_option<'a>(
         "--scale-step" => options.scale_step = value(flag, it.next())?,
         "--min-score" => options.min_score = value(flag, it.next())?,
         "--max-people" => options.max_people = value(flag, it.next())?,
+        "--max-overlap" => options.max_overlap = value(flag, it.next())?,
         "--seed" => options.online_seed = Some(value(flag, it.next())?),
         "--border" => options.border_px = value(flag, it.next())?,
         "--min-height" => options.min_height_px = value(flag, it.next())?,
@@ -111,7 +112,21 @@ pub fn detect(args: &[String]) -> Result<(), String> {
         let view = RgbaView::new(rgba.as_raw(), w, h).map_err(|e| format!("{}: {e}", file.display()))?;
         let t = Instant::now();
         gray.set_from_rgba(&view);
-        detector.detect(&gray, &mut found).map_err(|e| format!("{}: {e}", file.display()))?;
+        if let Err(e) = detector.detect(&gray, &mut found) {
+            // One image the detector cannot take (shorter than the smallest person sought) does not
+            // stop a batch: it is written with no people and the reason.
+            eprintln!("{}: skipped: {e}", file.display());
+            let mut extra = Map::new();
+            extra.insert("error".into(), json!(e.to_string()));
+            set.images.push(PoseImage {
+                file: name.clone(),
+                width: w as u32,
+                height: h as u32,
+                people: Vec::new(),
+                extra,
+            });
+            continue;
+        }
         let ms = t.elapsed().as_secs_f64() * 1000.0;
         let people: Vec<Person> = found
             .iter()
