@@ -395,6 +395,7 @@ impl Detector {
             b.score.total_cmp(&a.score).then(a.level.cmp(&b.level)).then(a.y.cmp(&b.y)).then(a.x.cmp(&b.x))
         });
         self.kept.clear();
+        self.kept.reserve(self.options.max_people);
         for i in 0..self.candidates.len() {
             if self.kept.len() >= self.options.max_people {
                 break;

@@ -43,18 +43,24 @@ fn rebuilding_a_pyramid_allocates_nothing() {
 #[test]
 fn detecting_in_frames_of_a_seen_size_allocates_nothing() {
     use cascade_pose::detect::{DetectOptions, Detector};
-    let model = cascade_pose::model::cascades::from_bytes(include_bytes!("../models/cascades-v1.bin")).unwrap();
-    let options = DetectOptions { cascades: 20, filter_cascades: 5, stride_px: 16, ..DetectOptions::default() };
+    let model = cascade_pose::model::cascades::from_bytes(include_bytes!("../models/cascades-v2.bin")).unwrap();
+    // A low score, so that the frames have candidates and kept people to allocate for.
+    let options =
+        DetectOptions { cascades: 20, filter_cascades: 5, stride_px: 16, min_score: 0.05, ..DetectOptions::default() };
     let mut d = Detector::new(model, &options).unwrap();
     let frame = |k: usize| {
         GrayImage::from_vec(200, 240, (0..200 * 240).map(|i| ((i * 31 + k * 7) % 251) as u8).collect()).unwrap()
     };
     let mut out = Vec::with_capacity(16);
     d.detect(&frame(0), &mut out).unwrap();
-    for k in 1..3 {
+    let mut found = 0;
+    for k in 1..6 {
         let f = frame(k);
         let (result, n) = allocations(|| d.detect(&f, &mut out));
         result.unwrap();
         assert_eq!(n, 0, "frame {k} allocated {n} times");
+        found += out.len();
     }
+    // The path that keeps people ran too.
+    assert!(found > 0);
 }
