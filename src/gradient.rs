@@ -252,6 +252,25 @@ fn row_votes_scalar_unchecked(img: &GrayImage, y: usize, binning: &Binning, out:
     }
 }
 
+/// The votes of pixel 0 and of pixels `from..` of row `y` by the scalar code: what the SIMD kernels
+/// leave (the left edge, and the tail of fewer than 4 pixels with the right edge).
+#[cfg(any(target_arch = "x86_64", all(target_arch = "wasm32", target_feature = "simd128")))]
+fn edges_and_tail(img: &GrayImage, y: usize, binning: &Binning, out: &mut [Vote], from: usize) {
+    let (w, h) = (img.width(), img.height());
+    let row = img.row(y);
+    let up = img.row(y.saturating_sub(1));
+    let down = img.row((y + 1).min(h - 1));
+    let mut scalar = |x: usize| {
+        let gx = f32::from(row[(x + 1).min(w - 1)]) - f32::from(row[x.saturating_sub(1)]);
+        let gy = f32::from(down[x]) - f32::from(up[x]);
+        out[x] = binning.vote(gx, gy);
+    };
+    scalar(0);
+    for x in from.max(1)..w {
+        scalar(x);
+    }
+}
+
 #[cfg(target_arch = "x86_64")]
 mod sse2 {
     //! The SSE2 twin of the scalar kernel (SSE2 is part of every x86_64): the same float operations
@@ -346,17 +365,7 @@ mod sse2 {
             }
             x += 4;
         }
-        let mut scalar = |x: usize| {
-            let xl = x.saturating_sub(1);
-            let xr = (x + 1).min(w - 1);
-            let gx = f32::from(row[xr]) - f32::from(row[xl]);
-            let gy = f32::from(down[x]) - f32::from(up[x]);
-            out[x] = binning.vote(gx, gy);
-        };
-        scalar(0);
-        for xi in x.max(1)..w {
-            scalar(xi);
-        }
+        super::edges_and_tail(img, y, binning, out, x);
     }
 }
 
@@ -451,17 +460,7 @@ mod simd {
             };
             x += 4;
         }
-        let mut scalar = |x: usize| {
-            let xl = x.saturating_sub(1);
-            let xr = (x + 1).min(w - 1);
-            let gx = f32::from(row[xr]) - f32::from(row[xl]);
-            let gy = f32::from(down[x]) - f32::from(up[x]);
-            out[x] = binning.vote(gx, gy);
-        };
-        scalar(0);
-        for xi in x.max(1)..w {
-            scalar(xi);
-        }
+        super::edges_and_tail(img, y, binning, out, x);
     }
 }
 
