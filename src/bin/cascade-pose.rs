@@ -34,7 +34,8 @@ pub(crate) const USAGE: &str = "usage:
       (needs a build with --features train)
   cascade-pose train cascades --out FILE [--data DIR] [--seed N] [--data-seed N] [--renders-per-class K]
                               [--views V] [--phases P] [--candidates N] [--keep N] [--ship-keep N]
-                              [--per-class N] [--background N] [--hard-negatives PASSES] [--cascades N]
+                              [--per-class N] [--background N] [--hard-negatives PASSES] [--person-negatives]
+                              [--cascades N]
                               [--max-branches K] [--hist-grid PX]
                               [--threads T] [--sheets DIR]
       train the randomized hierarchical cascades (thesis ch. 6) on the rendered and TUD training crops
@@ -43,7 +44,8 @@ pub(crate) const USAGE: &str = "usage:
       held-out accuracy sweep; --background N adds up to N background windows to every node's
       negatives, so that the cascades reject windows without a person; --hard-negatives P then runs P
       passes of mining false detections on the INRIA training backgrounds and retraining, printing
-      false positives per held-out background image after each; --hist-grid puts blocks on a grid of PX
+      false positives per held-out background image after each; --person-negatives also mines the TUD
+      training photos for detections that are none of their people (parts, wrong scales); --hist-grid puts blocks on a grid of PX
       pixels (4 by default, what the detector's fast histograms need; 1: anywhere, as cascades-v1)
       (needs --features train)
   cascade-pose eval classes (--model FILE | --train) [--baselines] [--trees N] [--data DIR]

@@ -5,10 +5,12 @@
 //! [`mine`] scans every image with a [`Detector`] and keeps, per image, its strongest detections
 //! (all of them false, since the images hold no person) as 96x160 gray crops of the pyramid level
 //! they were found at. [`false_positives`] counts the detections per image on held-out images, the
-//! learning curve's measure.
+//! learning curve's measure. [`mine_around`] does the same on photos *with* people, keeping only
+//! the detections that are not one of them (elsewhere, or at the wrong scale: the legs or the torso
+//! of a larger person), which person-free photos never show the rejectors.
 
 use crate::cascade::Cascades;
-use crate::detect::{DetectOptions, Detector};
+use crate::detect::{iou, DetectOptions, Detector};
 use crate::error::{Error, Result};
 use crate::image::{GrayImage, RgbaView};
 use crate::train::dataset::CROP_BYTES;
@@ -73,6 +75,31 @@ pub struct Mined {
 /// # Errors
 /// The errors of [`Detector::new`] and of decoding the images.
 pub fn mine(model: &Cascades, images: &[GrayImage], options: &MiningOptions) -> Result<Mined> {
+    mine_around(model, images, &[], options)
+}
+
+/// Whether a detection's box `d` is none of the people `people`: it overlaps each at an IoU under
+/// 0.3, or under 0.5 with a height off by more than half (a part of the person, or the person
+/// inside a much larger window).
+pub fn is_false(d: &[f32; 4], people: &[[f32; 4]]) -> bool {
+    people.iter().all(|p| {
+        let overlap = iou(d, p);
+        let ratio = (d[3] - d[1]) / (p[3] - p[1]).max(1.0);
+        overlap < 0.3 || (overlap < 0.5 && !(0.67..=1.5).contains(&ratio))
+    })
+}
+
+/// As [`mine`] on photos whose people are boxed (`people[i]` for `images[i]`; missing entries mean
+/// no people): only the detections [`is_false`] says are none of them are kept.
+///
+/// # Errors
+/// As [`mine`].
+pub fn mine_around(
+    model: &Cascades,
+    images: &[GrayImage],
+    people: &[Vec<[f32; 4]>],
+    options: &MiningOptions,
+) -> Result<Mined> {
     let mut detector = Detector::new(model.clone(), &options.detect)?;
     let mut out = Mined::default();
     let mut found = Vec::with_capacity(options.detect.max_people);
@@ -82,8 +109,9 @@ pub fn mine(model: &Cascades, images: &[GrayImage], options: &MiningOptions) -> 
         detector.detect(img, &mut found)?;
         out.images += 1;
         out.windows += detector.windows.0;
-        out.detections += found.len();
-        for d in &found {
+        let boxes = people.get(out.images - 1).map_or(&[][..], Vec::as_slice);
+        for d in found.iter().filter(|d| is_false(&d.bbox, boxes)) {
+            out.detections += 1;
             detector.window_pixels(d.window, &mut px)?;
             all.push((d.score, px.clone()));
         }
@@ -119,6 +147,20 @@ mod tests {
     use crate::train::classes::TorusGrid;
     use crate::train::hierarchy::HierarchyOptions;
     use crate::train::rejectors::RejectorOptions;
+
+    #[test]
+    fn detections_of_the_person_are_not_false_but_parts_and_misses_are() {
+        let person = [100.0, 50.0, 180.0, 250.0];
+        // The person itself, a bit off: not false.
+        assert!(!is_false(&[104.0, 56.0, 176.0, 246.0], &[person]));
+        // Its legs at half its height: a part, false.
+        assert!(is_false(&[115.0, 150.0, 165.0, 250.0], &[person]));
+        // Elsewhere: false; and anything is false in a photo without people.
+        assert!(is_false(&[300.0, 50.0, 380.0, 250.0], &[person]));
+        assert!(is_false(&person, &[]));
+        // Near another person of two: not false.
+        assert!(!is_false(&[302.0, 52.0, 378.0, 248.0], &[person, [300.0, 50.0, 380.0, 250.0]]));
+    }
 
     #[test]
     fn a_pose_only_model_fires_on_backgrounds_and_mining_keeps_those_windows() {

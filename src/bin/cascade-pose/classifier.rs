@@ -7,7 +7,7 @@ use cascade_pose::train::cascade_sheets;
 use cascade_pose::train::cascades::{self, class_set, CascadeOptions, ClassSet, Group, SweepRow};
 use cascade_pose::train::classes::TorusGrid;
 use cascade_pose::train::dataset::{self, DataOptions, DataSources, TrainingSet};
-use cascade_pose::train::datasets::Split;
+use cascade_pose::train::datasets::{Dataset, Split};
 use cascade_pose::train::hierarchy::HierarchyOptions;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -125,6 +125,7 @@ pub fn train_cascades(args: &[String]) -> Result<(), String> {
     let (mut views, mut phases) = (options.grid.views(), options.grid.phases());
     let mut ship_keep = 100;
     let mut hard_passes = 0usize;
+    let mut person_negatives = false;
     let mut sheets: Option<PathBuf> = None;
     let mut it = args.iter();
     while let Some(flag) = it.next() {
@@ -144,6 +145,7 @@ pub fn train_cascades(args: &[String]) -> Result<(), String> {
             "--per-class" => r.max_per_class = number(flag, it.next())?,
             "--background" => r.max_background = number(flag, it.next())?,
             "--hard-negatives" => hard_passes = number(flag, it.next())?,
+            "--person-negatives" => person_negatives = true,
             "--cascades" => options.cascades = number(flag, it.next())?,
             "--threads" => r.threads = number(flag, it.next())?,
             "--hist-grid" => r.hist_grid_px = number(flag, it.next())?,
@@ -177,7 +179,8 @@ pub fn train_cascades(args: &[String]) -> Result<(), String> {
         if options.rejectors.max_background == 0 {
             return Err("--hard-negatives needs --background N: the cascades must learn to reject".into());
         }
-        trained = hard_negative_passes(&sources, trained, &mut train, &mut options, hard_passes, &tests)?;
+        let passes = Passes { count: hard_passes, around_people: person_negatives };
+        trained = hard_negative_passes(&sources, trained, &mut train, &mut options, passes, &tests)?;
     }
     let h = &trained.hierarchy;
     let inner = h.nodes.iter().filter(|n| !n.children.is_empty()).count();
@@ -229,6 +232,12 @@ pub fn train_cascades(args: &[String]) -> Result<(), String> {
     Ok(())
 }
 
+/// How many hard-negative passes, and whether they also mine photos with people.
+struct Passes {
+    count: usize,
+    around_people: bool,
+}
+
 /// Passes of hard-negative mining (thesis sect. 7.2): each scans the training background images with
 /// the current cascades, adds the false detections to the background crops (all of them taking
 /// part at every node) and retrains; prints the learning curve.
@@ -237,15 +246,41 @@ fn hard_negative_passes(
     mut trained: cascades::Trained,
     train: &mut ClassSet,
     options: &mut CascadeOptions,
-    passes: usize,
+    passes: Passes,
     tests: &[(&'static str, ClassSet)],
 ) -> Result<cascades::Trained, String> {
-    use cascade_pose::train::hard_negatives::{false_positives, load_gray, mine, MiningOptions};
+    use cascade_pose::train::hard_negatives::{false_positives, load_gray, mine, mine_around, MiningOptions};
+    let (around_people, passes) = (passes.around_people, passes.count);
     let negatives = sources.negatives.as_ref().ok_or("hard negatives need the INRIA background images")?;
     let load = |split: Split| -> Result<Vec<_>, String> {
         negatives.split(split).map(|i| load_gray(i).map_err(|e| e.to_string())).collect()
     };
     let (train_images, test_images) = (load(Split::Train)?, load(Split::Test)?);
+    // The TUD training photos, with their people's boxes: --person-negatives mines them too.
+    let mut people_photos: Vec<(std::path::PathBuf, Vec<[f32; 4]>)> = Vec::new();
+    if around_people {
+        for p in sources.people.iter().filter(|p| p.dataset == Dataset::Tud && p.split == Split::Train) {
+            let Some(b) = p.bbox else { continue };
+            match people_photos.iter_mut().find(|(path, _)| *path == p.image_path) {
+                Some((_, boxes)) => boxes.push(b),
+                None => people_photos.push((p.image_path.clone(), vec![b])),
+            }
+        }
+        if people_photos.is_empty() {
+            return Err("--person-negatives needs the TUD training photos".into());
+        }
+    }
+    let mut photos = Vec::with_capacity(people_photos.len());
+    for (path, _) in &people_photos {
+        let rgb = cascade_pose::train::datasets::load_rgb(path).map_err(|e| e.to_string())?;
+        let rgba = image::DynamicImage::ImageRgb8(rgb).to_rgba8();
+        let view = cascade_pose::image::RgbaView::new(rgba.as_raw(), rgba.width() as usize, rgba.height() as usize)
+            .map_err(|e| e.to_string())?;
+        let mut g = cascade_pose::image::GrayImage::default();
+        g.set_from_rgba(&view);
+        photos.push(g);
+    }
+    let boxes: Vec<Vec<[f32; 4]>> = people_photos.into_iter().map(|(_, b)| b).collect();
     let mining = MiningOptions::default();
     let measure =
         cascade_pose::detect::DetectOptions { cascades: 100, ..cascade_pose::detect::DetectOptions::default() };
@@ -278,6 +313,16 @@ fn hard_negative_passes(
         let mined = mine(&trained.model, &train_images, &mining).map_err(|e| e.to_string())?;
         train.push_background(&mined.crops);
         options.rejectors.max_background += mined.crops.len();
+        if !photos.is_empty() {
+            let around = mine_around(&trained.model, &photos, &boxes, &mining).map_err(|e| e.to_string())?;
+            train.push_background(&around.crops);
+            options.rejectors.max_background += around.crops.len();
+            println!(
+                "  mined {} detections that are none of the people in {} TUD training photos (parts, wrong scales, elsewhere)",
+                around.crops.len(),
+                around.images
+            );
+        }
         println!(
             "  mined {} false detections in {} windows of {} images, kept {} ({:.1} s); retraining with up to {} background windows a node",
             mined.detections,
