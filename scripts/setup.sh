@@ -60,8 +60,8 @@ if [ "$(wasm-pack --version 2>/dev/null || true)" != "wasm-pack $WASM_PACK" ]; t
   cargo install wasm-pack --version "$WASM_PACK" --locked --force
 fi
 
-# 5. npm devDependencies from the lock file: binaryen (wasm-opt) and playwright-core (drives Debian's
-# Chromium; it downloads no browser).
+# 5. npm devDependencies from the lock file: binaryen (wasm-opt), playwright-core (drives Debian's
+# Chromium; it downloads no browser) and @techstark/opencv-js (the browser benchmark's baseline).
 if [ ! -d node_modules ] || [ package-lock.json -nt node_modules/.package-lock.json ]; then
   log "npm ci"
   npm ci --no-audit --no-fund --loglevel=error

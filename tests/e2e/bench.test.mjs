@@ -62,3 +62,29 @@ test('bench.html rejects a bad ?frames= with a readable error', { timeout: 60_00
   assert.match(await page.textContent('#error'), /\?frames=zero must be a whole number >= 1/);
   await page.close();
 });
+
+test('bench.html?detector= races our PoseDetector (both builds) against OpenCV.js on the same frames', { timeout: WAIT_MS + 60_000 }, async () => {
+  const page = await browser.newPage();
+  const errors = [];
+  page.on('console', (message) => message.type() === 'error' && errors.push(message.text()));
+  page.on('pageerror', (error) => errors.push(error.message));
+  await page.goto(`${server.origin}/www/bench.html?frames=2&detector=../models/cascades-v2.bin`);
+  await page.waitForFunction(() => window.__benchDetector || window.__benchError, null, { timeout: WAIT_MS });
+  const { result, error } = await page.evaluate(() => ({ result: window.__benchDetector, error: window.__benchError }));
+  assert.equal(error, undefined);
+  assert.deepEqual(errors, []);
+  assert.deepEqual(result.ours.map((r) => r.build).sort(), ['scalar', 'simd128']);
+  for (const r of result.ours) {
+    assert.equal(r.frames, 2);
+    assert.ok(r.msPerFrame.p50 > 0, `${r.build}: ${r.msPerFrame.p50} ms`);
+    for (const stage of ['gray', 'pyramid', 'histograms', 'cascades', 'peaks']) {
+      assert.ok(Number.isFinite(r.stagesP50[stage]) && r.stagesP50[stage] >= 0, `${r.build} ${stage}: ${r.stagesP50[stage]}`);
+    }
+  }
+  // OpenCV.js comes from the pinned npm package; the page must have loaded and timed it.
+  assert.equal(result.opencv.available, true, `OpenCV.js: ${result.opencv.error}`);
+  assert.ok(result.opencv.msPerFrame.p50 > 0);
+  assert.ok(result.ratios.opencvOverSimd128 > 0 && result.ratios.opencvOverScalar > 0);
+  assert.ok((await page.locator('#detector-results tr').count()) >= 3);
+  await page.close();
+});
