@@ -313,25 +313,30 @@ fn hard_negative_passes(
         let mined = mine(&trained.model, &train_images, &mining).map_err(|e| e.to_string())?;
         train.push_background(&mined.crops);
         options.rejectors.max_background += mined.crops.len();
-        if !photos.is_empty() {
+        let around = if photos.is_empty() {
+            None
+        } else {
             let around = mine_around(&trained.model, &photos, &boxes, &mining).map_err(|e| e.to_string())?;
             train.push_background(&around.crops);
             options.rejectors.max_background += around.crops.len();
-            println!(
-                "  mined {} detections that are none of the people in {} TUD training photos (parts, wrong scales, elsewhere)",
-                around.crops.len(),
-                around.images
-            );
-        }
+            Some(around)
+        };
         println!(
-            "  mined {} false detections in {} windows of {} images, kept {} ({:.1} s); retraining with up to {} background windows a node",
+            "  mined {} false detections in {} windows of {} images, kept {} ({:.1} s)",
             mined.detections,
             mined.windows,
             mined.images,
             mined.crops.len(),
             t.elapsed().as_secs_f32(),
-            options.rejectors.max_background
         );
+        if let Some(around) = around {
+            println!(
+                "  and {} detections that are none of the people of {} TUD training photos (parts, wrong scales, elsewhere)",
+                around.crops.len(),
+                around.images
+            );
+        }
+        println!("  retraining with up to {} background windows a node", options.rejectors.max_background);
         trained = cascades::train(train, options, &crate::progress_bar()).map_err(|e| e.to_string())?;
     }
     Ok(trained)
