@@ -96,6 +96,26 @@ pub struct Detection {
     pub window: (usize, usize, usize),
 }
 
+/// Milliseconds of each stage of one frame, as [`Detector::detect_timed`] measured them.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StageMs {
+    /// The frame with its border, and its scale pyramid.
+    pub pyramid: f64,
+    /// The integral histogram of every level.
+    pub histograms: f64,
+    /// The scan: every window classified, with the filter.
+    pub cascades: f64,
+    /// Refinement, suppression and the poses of the people kept.
+    pub peaks: f64,
+}
+
+impl StageMs {
+    /// The whole frame.
+    pub fn total(&self) -> f64 {
+        self.pyramid + self.histograms + self.cascades + self.peaks
+    }
+}
+
 /// A scanned window that passed the score.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Candidate {
@@ -252,11 +272,10 @@ impl Detector {
     }
 
     /// Finds the people in `frame`, strongest first, written to `out` (cleared on success): the
-    /// four stages [`Detector::build_pyramid`], [`Detector::compute_histograms`],
-    /// [`Detector::scan`] and [`Detector::peaks`] in turn (call them one by one to time them).
+    /// four stages (pyramid, histograms, cascades, peaks) in turn.
     ///
     /// # Errors
-    /// Those of [`Detector::build_pyramid`] (a frame shorter than `min_height_px`, or one that its
+    /// Those of the pyramid stage (a frame shorter than `min_height_px`, or one that its
     /// border makes too large), which leave `out` and the detector as they were; classification
     /// errors (none for a valid detector). A frame that holds the smallest person but not the
     /// 96x160 window at any level gives no detection.
@@ -265,10 +284,30 @@ impl Detector {
     /// Only while the frame is larger than any before it; `out` keeps its capacity (give it room
     /// for `max_people`).
     pub fn detect(&mut self, frame: &GrayImage, out: &mut Vec<Detection>) -> Result<()> {
+        self.detect_timed(frame, out, &mut || 0.0).map(|_| ())
+    }
+
+    /// As [`Detector::detect`], reading the clock `now_ms` (any monotonic milliseconds: the core
+    /// has no clock of its own) between the stages, and returning what each took.
+    ///
+    /// # Errors
+    /// As [`Detector::detect`].
+    pub fn detect_timed(
+        &mut self,
+        frame: &GrayImage,
+        out: &mut Vec<Detection>,
+        now_ms: &mut impl FnMut() -> f64,
+    ) -> Result<StageMs> {
+        let t0 = now_ms();
         self.build_pyramid(frame)?;
+        let t1 = now_ms();
         self.compute_histograms();
+        let t2 = now_ms();
         self.scan()?;
-        self.peaks(out)
+        let t3 = now_ms();
+        self.peaks(out)?;
+        let t4 = now_ms();
+        Ok(StageMs { pyramid: t1 - t0, histograms: t2 - t1, cascades: t3 - t2, peaks: t4 - t3 })
     }
 
     /// Stage 1: the frame (with its border) and its scale pyramid.
@@ -277,7 +316,7 @@ impl Detector {
     /// [`Error::InvalidOption`] for a frame shorter than `min_height_px` (no person sought fits in
     /// it), [`Error::FrameSize`] for a frame that its border makes larger than 8192 px a side.
     /// Either way the detector is left as it was.
-    pub fn build_pyramid(&mut self, frame: &GrayImage) -> Result<()> {
+    fn build_pyramid(&mut self, frame: &GrayImage) -> Result<()> {
         if (frame.height() as f32) < self.options.min_height_px {
             return Err(Error::InvalidOption {
                 name: "min_height_px",
@@ -317,7 +356,7 @@ impl Detector {
     }
 
     /// Stage 2: the integral histogram of every pyramid level.
-    pub fn compute_histograms(&mut self) {
+    fn compute_histograms(&mut self) {
         let levels = self.pyramid.levels().len();
         while self.hists.len() < levels {
             self.hists.push(self.model.histogram());
@@ -332,7 +371,7 @@ impl Detector {
     ///
     /// # Errors
     /// The errors of classification (none for a valid detector).
-    pub fn scan(&mut self) -> Result<()> {
+    fn scan(&mut self) -> Result<()> {
         self.candidates.clear();
         self.windows = (0, 0);
         self.evaluations = 0;
@@ -367,7 +406,7 @@ impl Detector {
     ///
     /// # Errors
     /// The errors of classification (none for a valid detector).
-    pub fn peaks(&mut self, out: &mut Vec<Detection>) -> Result<()> {
+    fn peaks(&mut self, out: &mut Vec<Detection>) -> Result<()> {
         out.clear();
         let stride = self.options.stride_px;
         // Local refinement: each candidate moves to the best of its half-stride neighbours, on the

@@ -57,6 +57,20 @@ impl JsFrameOptions {
 
 /// serde-wasm-bindgen reads only the fields a struct declares, so a misspelt option would be silently
 /// ignored; this names it instead.
+/// Options of `what` from a JS object (all optional; `undefined` or `null` for the defaults), with
+/// every key checked against `known` first.
+fn js_options<T: Default + serde::de::DeserializeOwned>(
+    options: JsValue,
+    known: &[&str],
+    what: &str,
+) -> Result<T, JsError> {
+    if options.is_undefined() || options.is_null() {
+        return Ok(T::default());
+    }
+    reject_unknown_keys(&options, known)?;
+    serde_wasm_bindgen::from_value(options).map_err(|e| JsError::new(&format!("invalid {what} options: {e}")))
+}
+
 fn reject_unknown_keys(options: &JsValue, known: &[&str]) -> Result<(), JsError> {
     let object = options.dyn_ref::<js_sys::Object>().ok_or_else(|| JsError::new("options must be an object"))?;
     for key in js_sys::Object::keys(object).iter() {
@@ -102,13 +116,7 @@ impl FrameProcessor {
     /// unknown option.
     #[wasm_bindgen(constructor)]
     pub fn new(options: JsValue) -> Result<FrameProcessor, JsError> {
-        let opts: JsFrameOptions = if options.is_undefined() || options.is_null() {
-            JsFrameOptions::default()
-        } else {
-            reject_unknown_keys(&options, JsFrameOptions::KEYS)?;
-            serde_wasm_bindgen::from_value(options)
-                .map_err(|e| JsError::new(&format!("invalid FrameProcessor options: {e}")))?
-        };
+        let opts: JsFrameOptions = js_options(options, JsFrameOptions::KEYS, "FrameProcessor")?;
         let defaults = FrameOptions::default();
         let options = FrameOptions {
             cell_px: match opts.cell_size_px {
@@ -361,7 +369,6 @@ pub struct PoseDetector {
     size: (usize, usize),
     gray: GrayImage,
     found: Vec<Detection>,
-    ms: f64,
     stages: JsStageMs,
     clock: Clock,
 }
@@ -376,13 +383,7 @@ impl PoseDetector {
     /// bad model (naming what is wrong with it) or an invalid or unknown option.
     #[wasm_bindgen(constructor)]
     pub fn new(model: &[u8], options: JsValue) -> Result<PoseDetector, JsError> {
-        let opts: JsDetectOptions = if options.is_undefined() || options.is_null() {
-            JsDetectOptions::default()
-        } else {
-            reject_unknown_keys(&options, JsDetectOptions::KEYS)?;
-            serde_wasm_bindgen::from_value(options)
-                .map_err(|e| JsError::new(&format!("invalid PoseDetector options: {e}")))?
-        };
+        let opts: JsDetectOptions = js_options(options, JsDetectOptions::KEYS, "PoseDetector")?;
         let d = DetectOptions::default();
         let options = DetectOptions {
             stride_px: opts.stride_px.map(|v| to_index("stridePx", v)).transpose()?.unwrap_or(d.stride_px),
@@ -408,7 +409,6 @@ impl PoseDetector {
             size: (0, 0),
             gray: GrayImage::default(),
             found,
-            ms: 0.0,
             stages: JsStageMs::default(),
             clock: Clock::new(),
         })
@@ -442,18 +442,11 @@ impl PoseDetector {
         let t0 = self.clock.now_ms();
         let view = RgbaView::new(&self.rgba, self.size.0, self.size.1).map_err(js_error)?;
         self.gray.set_from_rgba(&view);
-        let t1 = self.clock.now_ms();
-        self.detector.build_pyramid(&self.gray).map_err(js_error)?;
-        let t2 = self.clock.now_ms();
-        self.detector.compute_histograms();
-        let t3 = self.clock.now_ms();
-        self.detector.scan().map_err(js_error)?;
-        let t4 = self.clock.now_ms();
-        self.detector.peaks(&mut self.found).map_err(js_error)?;
-        let t5 = self.clock.now_ms();
+        let gray = self.clock.now_ms() - t0;
+        let clock = &self.clock;
+        let s = self.detector.detect_timed(&self.gray, &mut self.found, &mut || clock.now_ms()).map_err(js_error)?;
         self.stages =
-            JsStageMs { gray: t1 - t0, pyramid: t2 - t1, histograms: t3 - t2, cascades: t4 - t3, peaks: t5 - t4 };
-        self.ms = t5 - t0;
+            JsStageMs { gray, pyramid: s.pyramid, histograms: s.histograms, cascades: s.cascades, peaks: s.peaks };
         let poses: Vec<JsPose> = self.found.iter().map(JsPose::from).collect();
         serde_wasm_bindgen::to_value(&poses).map_err(|e| JsError::new(&e.to_string()))
     }
@@ -469,10 +462,12 @@ impl PoseDetector {
         self.detect()
     }
 
-    /// Milliseconds the last `detect()` took (gray conversion, pyramid, histograms, scan).
+    /// Milliseconds the last `detect()` took (gray conversion, pyramid, histograms, scan, peaks):
+    /// the sum of `stageMs()`.
     #[wasm_bindgen(getter, js_name = lastMs)]
     pub fn last_ms(&self) -> f64 {
-        self.ms
+        let s = &self.stages;
+        s.gray + s.pyramid + s.histograms + s.cascades + s.peaks
     }
 
     /// Windows classified in the last frame.

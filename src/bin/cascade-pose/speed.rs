@@ -81,26 +81,20 @@ fn bench_detector(model: &Path, images: &[PathBuf], options: &DetectOptions, rou
     );
     let mut detector = Detector::new(cascades, options).map_err(|e| e.to_string())?;
     let mut found = Vec::with_capacity(options.max_people);
+    let start = Instant::now();
     for size in sizes {
         let mut times: [Vec<f64>; 5] = Default::default();
         let (mut windows, mut passed, mut people, mut n, mut blocks) = (0usize, 0usize, 0usize, 0usize, 0usize);
         for round in 0..=rounds {
             for frame in frames.iter().filter(|f| (f.width(), f.height()) == size) {
-                let t0 = Instant::now();
-                detector.build_pyramid(frame).map_err(|e| e.to_string())?;
-                let t1 = Instant::now();
-                detector.compute_histograms();
-                let t2 = Instant::now();
-                detector.scan().map_err(|e| e.to_string())?;
-                let t3 = Instant::now();
-                detector.peaks(&mut found).map_err(|e| e.to_string())?;
-                let t4 = Instant::now();
+                let s = detector
+                    .detect_timed(frame, &mut found, &mut || start.elapsed().as_secs_f64() * 1e3)
+                    .map_err(|e| e.to_string())?;
                 if round == 0 {
                     // The warm-up pass allocates the buffers.
                     continue;
                 }
-                let ms = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e3;
-                for (t, v) in times.iter_mut().zip([ms(t0, t1), ms(t1, t2), ms(t2, t3), ms(t3, t4), ms(t0, t4)]) {
+                for (t, v) in times.iter_mut().zip([s.pyramid, s.histograms, s.cascades, s.peaks, s.total()]) {
                     t.push(v);
                 }
                 windows += detector.windows.0;
