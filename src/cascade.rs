@@ -25,6 +25,7 @@ use crate::gradient::Binning;
 use crate::hog::{BlockShape, IntegralHistogram};
 use crate::rng::Rng;
 use crate::skeleton::{Pose2d, JOINT_COUNT};
+use crate::verify::Verifier;
 use crate::window::{WINDOW_HEIGHT_PX, WINDOW_WIDTH_PX};
 
 /// The most pose classes a model may have.
@@ -94,6 +95,8 @@ pub struct Cascades {
     rejector_count: usize,
     max_descriptor: usize,
     ensemble: Ensemble,
+    /// The window verifier the detector re-scores proposals with, if the model has one.
+    verifier: Option<Verifier>,
 }
 
 /// A list of cascades: `Φ_k(b)` for every cascade k and node b (entry of the root unused).
@@ -309,6 +312,7 @@ impl Cascades {
             rejector_count: total,
             max_descriptor,
             ensemble: Ensemble { nodes, phi: Vec::new() },
+            verifier: None,
         };
         model.check_ensemble(&ensemble)?;
         Ok(Self { ensemble, ..model })
@@ -340,7 +344,41 @@ impl Cascades {
                 });
             }
         }
+        if self.verifier.is_some() && crate::verify::BLOCK_STRIDE_PX % grid_px != 0 {
+            return Err(Error::Malformed {
+                reason: format!("the window verifier's 8 px blocks are off the {grid_px} px grid"),
+            });
+        }
         Ok(Self { hist_grid_px: grid_px, ..self })
+    }
+
+    /// The model with a window verifier ([`crate::verify`]) that reads its histograms.
+    ///
+    /// # Errors
+    /// [`Error::Malformed`] if the verifier has another bin count, or its blocks are off the
+    /// model's histogram grid.
+    pub fn with_verifier(self, verifier: Verifier) -> Result<Self> {
+        if verifier.bins() != self.binning.bins() {
+            return Err(Error::Malformed {
+                reason: format!(
+                    "the window verifier reads {} bins, the cascades {}",
+                    verifier.bins(),
+                    self.binning.bins()
+                ),
+            });
+        }
+        let grid = self.hist_grid_px;
+        Self { verifier: Some(verifier), ..self }.with_hist_grid(grid)
+    }
+
+    /// The model without its window verifier.
+    pub fn without_verifier(self) -> Self {
+        Self { verifier: None, ..self }
+    }
+
+    /// The window verifier, if the model has one.
+    pub fn verifier(&self) -> Option<&Verifier> {
+        self.verifier.as_ref()
     }
 
     /// The histogram grid the model reads, in pixels.

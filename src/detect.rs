@@ -22,6 +22,7 @@ use crate::image::GrayImage;
 use crate::pyramid::{Pyramid, PyramidOptions, PyramidSpec};
 use crate::rng::Rng;
 use crate::skeleton::{Pose2d, JOINT_COUNT};
+use crate::verify::Verifier;
 use crate::window::{BODY_BOTTOM_Y, BODY_CENTRE_X, BODY_HEIGHT_PX, BODY_TOP_Y, WINDOW_HEIGHT_PX, WINDOW_WIDTH_PX};
 
 /// Options of [`Detector::new`].
@@ -140,6 +141,10 @@ pub struct Detector {
     candidates: Vec<Candidate>,
     kept: Vec<Candidate>,
     votes: Vec<u32>,
+    /// One block of the window verifier.
+    verify_buf: Vec<f32>,
+    /// Person height over body box height (the verifier's box scale; 1 without one).
+    box_scale: f32,
     /// Windows classified in the last frame, and of those how many got past the filter.
     pub windows: (usize, usize),
     /// Rejector evaluations (blocks read) in the last frame: the scan's and the refinement's.
@@ -204,6 +209,8 @@ impl Detector {
             ..PyramidOptions::default()
         })?;
         Ok(Self {
+            verify_buf: vec![0.0; Verifier::block_len(model.binning().bins())],
+            box_scale: model.verifier().map_or(1.0, Verifier::box_scale),
             model,
             options: o,
             pyramid: Pyramid::new(spec),
@@ -383,6 +390,10 @@ impl Detector {
             .map(|l| ((l.width() - WINDOW_WIDTH_PX) / stride + 1) * ((l.height() - WINDOW_HEIGHT_PX) / stride + 1))
             .sum();
         self.candidates.reserve(windows);
+        // With a verifier the score is sqrt(saliency · p), p ≤ 1: a window below min_score² can
+        // never reach min_score.
+        let gate =
+            if self.model.verifier().is_some() { self.options.min_score.powi(2) } else { self.options.min_score };
         for level in 0..levels {
             let (w, h) = (self.hists[level].width(), self.hists[level].height());
             for y in (0..=h - WINDOW_HEIGHT_PX).step_by(stride) {
@@ -392,7 +403,7 @@ impl Detector {
                     if score > 0.0 {
                         self.windows.1 += 1;
                     }
-                    if score >= self.options.min_score {
+                    if score >= gate {
                         self.candidates.push(Candidate { score, level, x, y });
                     }
                 }
@@ -430,6 +441,15 @@ impl Detector {
             }
             self.candidates[i] = best;
         }
+        // Verification: each refined candidate's score becomes sqrt(saliency · p) (crate::verify).
+        if let Some(v) = self.model.verifier() {
+            for c in &mut self.candidates {
+                let m = v.margin(&self.hists[c.level], (c.x, c.y), &mut self.verify_buf)?;
+                c.score = (c.score * v.probability(m)).sqrt();
+            }
+            let min = self.options.min_score;
+            self.candidates.retain(|c| c.score >= min);
+        }
         self.candidates.sort_by(|a, b| {
             b.score.total_cmp(&a.score).then(a.level.cmp(&b.level)).then(a.y.cmp(&b.y)).then(a.x.cmp(&b.x))
         });
@@ -455,7 +475,12 @@ impl Detector {
             let (sx, sy) = self.level_scale(c.level);
             let border = self.options.border_px as f32;
             let mut joints = self.model.mean_pose_2d(votes).unwrap_or([[0.0; 2]; JOINT_COUNT]);
+            // About the body box's centre, by the verifier's box scale.
+            let (cx, cy, k) = (BODY_CENTRE_X, (BODY_TOP_Y + BODY_BOTTOM_Y) / 2.0, self.box_scale);
             for j in &mut joints {
+                if k != 1.0 {
+                    *j = [cx + (j[0] - cx) * k, cy + (j[1] - cy) * k];
+                }
                 j[0] = (c.x as f32 + j[0]) * sx - border;
                 j[1] = (c.y as f32 + j[1]) * sy - border;
             }
@@ -514,13 +539,14 @@ impl Detector {
     /// The body box of a window in frame pixels.
     fn body_box(&self, c: &Candidate) -> [f32; 4] {
         let (sx, sy) = self.level_scale(c.level);
-        let half_width = BODY_HEIGHT_PX / 4.0;
+        let (half_width, half_height) = (BODY_HEIGHT_PX / 4.0 * self.box_scale, BODY_HEIGHT_PX / 2.0 * self.box_scale);
+        let cy = (BODY_TOP_Y + BODY_BOTTOM_Y) / 2.0;
         let b = self.options.border_px as f32;
         [
             (c.x as f32 + BODY_CENTRE_X - half_width) * sx - b,
-            (c.y as f32 + BODY_TOP_Y) * sy - b,
+            (c.y as f32 + cy - half_height) * sy - b,
             (c.x as f32 + BODY_CENTRE_X + half_width) * sx - b,
-            (c.y as f32 + BODY_BOTTOM_Y) * sy - b,
+            (c.y as f32 + cy + half_height) * sy - b,
         ]
     }
 }
@@ -631,6 +657,32 @@ mod tests {
         assert!(err.to_string().contains("min_height_px"), "{err}");
         assert_eq!(out, before);
         d.detect(&GrayImage::from_vec(60, 100, vec![0; 6000]).unwrap(), &mut out).unwrap();
+        assert!(out.is_empty());
+    }
+
+    #[test]
+    fn a_verifier_rescores_the_proposals_and_its_box_scale_grows_box_and_pose() {
+        let bins = model().binning().bins();
+        let verifier = |bias: f32| {
+            let v = Verifier::new(bins, vec![0.0; Verifier::dims(bins)], bias, (1.0, 0.0), 1.25).unwrap();
+            model().with_verifier(v).unwrap()
+        };
+        let mut out = Vec::new();
+        // A flat template: p = sigmoid(0) = 1/2 everywhere, so the score is sqrt(1 · 1/2).
+        let mut d = Detector::new(verifier(0.0), &options()).unwrap();
+        d.detect(&frame(true), &mut out).unwrap();
+        assert_eq!(out.len(), 1, "{out:?}");
+        let p = &out[0];
+        assert!((p.score - 0.5f32.sqrt()).abs() < 1e-6, "{}", p.score);
+        let (wx, wy) = (p.window.1 as f32, p.window.2 as f32);
+        // The body box (48 x 96 about the window's (48, 80)) and the pose, 1.25 times larger.
+        assert_eq!(p.bbox, [wx + 18.0, wy + 20.0, wx + 78.0, wy + 140.0]);
+        assert_eq!(p.joints[0], [wx + 48.0, wy + 20.0]);
+        // A template that says no to everything leaves nobody, and blank frames still give nobody.
+        let mut d = Detector::new(verifier(-20.0), &options()).unwrap();
+        d.detect(&frame(true), &mut out).unwrap();
+        assert!(out.is_empty(), "{out:?}");
+        d.detect(&frame(false), &mut out).unwrap();
         assert!(out.is_empty());
     }
 

@@ -18,6 +18,7 @@ pub mod skeleton;
 pub mod torus;
 #[cfg(feature = "train")]
 pub mod train;
+pub mod verify;
 pub mod window;
 
 #[cfg(target_arch = "wasm32")]

@@ -5,6 +5,7 @@
 //! cascade-pose bench --model FILE IMAGES...                       ms per frame of each detector stage
 //! cascade-pose train data --out DIR [--seed N] [--data DIR] ...   the training crops (--features train)
 //! cascade-pose train cascades --out FILE [--seed N] ...            the pose classifier (--features train)
+//! cascade-pose train verifier --cascades IN --out FILE ...         its window verifier (--features train)
 //! cascade-pose eval classes --model FILE [--data DIR] ...          its accuracy on held-out crops
 //! cascade-pose eval sets --out DIR [--data DIR]                    held-out annotation files (pose-set JSON)
 //! cascade-pose eval --annotations A.json --predictions P.json      AP, detection rate, FP/image, PCK
@@ -48,6 +49,13 @@ pub(crate) const USAGE: &str = "usage:
       training photos for detections that are none of their people (parts, wrong scales); --hist-grid puts blocks on a grid of PX
       pixels (4 by default, what the detector's fast histograms need; 1: anywhere, as cascades-v1)
       (needs --features train)
+  cascade-pose train verifier --cascades IN --out FILE [--hard-negatives PASSES] [--c C] [--seed N]
+                              [--data DIR] [--data-seed N] [--threads T]
+      add a window verifier to the cascades model IN (a dense linear HOG template that re-scores the
+      windows the cascades propose, and the box scale): a linear SVM on the training set's people
+      against its background windows and the detector's false detections on the INRIA training
+      backgrounds and the TUD training photos, mined again after each of PASSES (default 2) retrainings;
+      prints false positives per held-out background image after each (needs --features train)
   cascade-pose eval classes (--model FILE | --train) [--baselines] [--trees N] [--data DIR]
                             [--data-seed N] [--renders-per-class K] [--keeps 10,50,100,400]
                             [--counts 1,10,100,1000] [--seed N]
@@ -133,7 +141,8 @@ fn train(args: &[String]) -> Result<(), String> {
     match args.first().map(String::as_str) {
         Some("data") => train_data(&args[1..]),
         Some("cascades") => classifier::train_cascades(&args[1..]),
-        Some(other) => Err(format!("unknown training verb `{other}` (known: data, cascades)")),
+        Some("verifier") => verifier::train_verifier(&args[1..]),
+        Some(other) => Err(format!("unknown training verb `{other}` (known: data, cascades, verifier)")),
         None => Err(USAGE.to_string()),
     }
 }
@@ -176,6 +185,10 @@ fn progress_bar() -> impl Fn(&str, usize, usize) + Sync {
 #[cfg(feature = "train")]
 #[path = "cascade-pose/classifier.rs"]
 mod classifier;
+
+#[cfg(feature = "train")]
+#[path = "cascade-pose/verifier.rs"]
+mod verifier;
 
 #[cfg(feature = "train")]
 fn train_data(args: &[String]) -> Result<(), String> {

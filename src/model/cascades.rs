@@ -17,7 +17,12 @@
 //!  WGHT  u32 count, then the weights of every rejector in pool order as i8 (-127..=127);
 //!        weight = i8 x scale
 //!  ENSM  u32 cascades, then per cascade one u16 Φ entry per node
+//!  VRFY  optional (cascades-v3 on): the window verifier of [`crate::verify`]: f32 bias, f32
+//!        Platt a, f32 Platt b, f32 box scale, f32 weight scale, u32 weight count, then the
+//!        template as i8 (weight = i8 x scale)
 //! ```
+//!
+//! A blob without `VRFY` (cascades-v1, cascades-v2) loads as a model without a verifier.
 //!
 //! Weights are quantised to 8 bits with one power-of-two scale per rejector: the scale is the
 //! smallest power of two with max |w| / scale ≤ 127, so a loaded model writes back the same bytes
@@ -28,10 +33,11 @@ use crate::cascade::{
     Cascades, ClassInfo, Ensemble, Rejector, Tree, MAX_CASCADES, MAX_CLASSES, MAX_NODES, MAX_POOL, MAX_WEIGHTS,
 };
 use crate::error::{Error, Result};
-use crate::gradient::{Binning, BinningOptions};
+use crate::gradient::{Binning, BinningOptions, MAX_BINS};
 use crate::hog::{BlockAspect, BlockShape, BlockShapeOptions};
 use crate::model::{Container, ContainerWriter, ModelKind, Writer};
 use crate::skeleton::JOINT_COUNT;
+use crate::verify::Verifier;
 
 /// f32 values per class in `CLAS`.
 const CLASS_VALUES: usize = 2 + 2 * JOINT_COUNT + 3 * JOINT_COUNT;
@@ -107,6 +113,18 @@ pub fn to_bytes(model: &Cascades) -> Result<Vec<u8>> {
         [(b"HEAD", head), (b"CLAS", clas), (b"TREE", tree), (b"POOL", pool), (b"WGHT", wght), (b"ENSM", ensm)]
     {
         out.add_section(tag, w.into_bytes())?;
+    }
+    if let Some(v) = model.verifier() {
+        let (scale, weights) = quantise(v.weights());
+        let mut vrfy = Writer::new();
+        vrfy.put_f32(v.bias())
+            .put_f32(v.platt().0)
+            .put_f32(v.platt().1)
+            .put_f32(v.box_scale())
+            .put_f32(scale)
+            .put_u32(weights.len() as u32)
+            .put_bytes(&weights.iter().map(|&w| w as u8).collect::<Vec<u8>>());
+        out.add_section(b"VRFY", vrfy.into_bytes())?;
     }
     Ok(out.to_bytes())
 }
@@ -250,7 +268,22 @@ pub fn from_bytes(bytes: &[u8]) -> Result<Cascades> {
     let phi = ensm.u16_vec(count.saturating_mul(nodes), "cascade entries", MAX_CASCADES * MAX_NODES)?;
     ensm.finish()?;
     let ensemble = Ensemble::from_phi(nodes.max(1), phi)?;
-    Cascades::new(binning, (views, phases), classes, Tree { children }, pools, ensemble)?.with_hist_grid(hist_grid)
+    let model = Cascades::new(binning, (views, phases), classes, Tree { children }, pools, ensemble)?
+        .with_hist_grid(hist_grid)?;
+    if blob.sections().all(|(t, _)| &t != b"VRFY") {
+        return Ok(model);
+    }
+    let mut vrfy = blob.section_reader(b"VRFY")?;
+    let bias = vrfy.finite_f32("verifier bias")?;
+    let platt = (vrfy.finite_f32("verifier Platt a")?, vrfy.finite_f32("verifier Platt b")?);
+    let box_scale = vrfy.finite_f32("verifier box scale")?;
+    let scale = vrfy.finite_f32("verifier weight scale")?;
+    let count = vrfy.count("verifier weights", Verifier::dims(MAX_BINS))?;
+    let weights: Vec<f32> =
+        vrfy.bytes(count, "verifier weights")?.iter().map(|&b| f32::from(b as i8) * scale).collect();
+    vrfy.finish()?;
+    let bins = model.binning().bins();
+    model.with_verifier(Verifier::new(bins, weights, bias, platt, box_scale)?)
 }
 
 #[cfg(test)]
@@ -294,6 +327,60 @@ mod tests {
             .collect();
         Cascades::new(*toy.binning(), (1, 3), toy.classes().to_vec(), toy.tree().clone(), pools, toy.ensemble().clone())
             .unwrap()
+    }
+
+    /// `model()` with a window verifier of arbitrary weights.
+    fn verified() -> Cascades {
+        let m = model();
+        let bins = m.binning().bins();
+        let w = (0..Verifier::dims(bins)).map(|k| ((k as f32) * 0.37).sin() * 0.05).collect();
+        m.with_verifier(Verifier::new(bins, w, -0.5, (1.5, 0.25), 1.2).unwrap()).unwrap()
+    }
+
+    #[test]
+    fn a_verifier_round_trips_and_its_section_is_checked() {
+        let m = verified();
+        let bytes = to_bytes(&m).unwrap();
+        let back = from_bytes(&bytes).unwrap();
+        let (v, u) = (m.verifier().unwrap(), back.verifier().unwrap());
+        assert_eq!((u.bias(), u.platt(), u.box_scale()), (-0.5, (1.5, 0.25), 1.2));
+        for (a, b) in v.weights().iter().zip(u.weights()) {
+            assert!((a - b).abs() <= 0.05 / 127.0, "{a} vs {b}");
+        }
+        assert_eq!(to_bytes(&back).unwrap(), bytes);
+        // Without the section, the same model without a verifier.
+        assert_eq!(from_bytes(&to_bytes(&model()).unwrap()).unwrap().verifier(), None);
+        let good = Container::parse(&bytes).unwrap().section(b"VRFY").unwrap().to_vec();
+        let with = |vrfy: Vec<u8>| {
+            let c = Container::parse(&bytes).unwrap();
+            let mut w = ContainerWriter::new(ModelKind::Cascades);
+            for (t, b) in c.sections() {
+                w.add_section(&t, if &t == b"VRFY" { vrfy.clone() } else { b.to_vec() }).unwrap();
+            }
+            from_bytes(&w.to_bytes())
+        };
+        assert!(with(good.clone()).is_ok());
+        // A weight short, a NaN bias, Platt's a negative, a box scale of 5, a count past the limit.
+        let mut short = good.clone();
+        let n = u32::from_le_bytes(short[20..24].try_into().unwrap());
+        short[20..24].copy_from_slice(&(n - 1).to_le_bytes());
+        short.pop();
+        assert!(matches!(with(short), Err(Error::Malformed { .. })));
+        let mut nan = good.clone();
+        nan[0..4].copy_from_slice(&f32::NAN.to_le_bytes());
+        assert!(with(nan).is_err());
+        let mut negative = good.clone();
+        negative[4..8].copy_from_slice(&(-1.0f32).to_le_bytes());
+        assert!(matches!(with(negative), Err(Error::Malformed { .. })));
+        let mut big = good.clone();
+        big[12..16].copy_from_slice(&5.0f32.to_le_bytes());
+        assert!(matches!(with(big), Err(Error::Malformed { .. })));
+        let mut huge = good.clone();
+        huge[20..24].copy_from_slice(&u32::MAX.to_le_bytes());
+        assert!(with(huge).is_err());
+        let mut long = good;
+        long.push(0);
+        assert!(with(long).is_err());
     }
 
     /// The blob of `model()` with section `tag` replaced by `bytes`.
@@ -440,8 +527,12 @@ mod proptests {
         /// itself has to judge it, loads or fails with an error, never a panic; what loads writes
         /// back to the same bytes.
         #[test]
-        fn edited_payloads_never_panic(section in 0usize..6, at in any::<prop::sample::Index>(), value in any::<u8>()) {
-            let good = to_bytes(&crate::cascade::tests::toy()).unwrap();
+        fn edited_payloads_never_panic(section in 0usize..7, at in any::<prop::sample::Index>(), value in any::<u8>()) {
+            let toy = crate::cascade::tests::toy();
+            let bins = toy.binning().bins();
+            let w = (0..Verifier::dims(bins)).map(|k| ((k as f32) * 0.37).sin() * 0.05).collect();
+            let toy = toy.with_verifier(Verifier::new(bins, w, -0.5, (1.5, 0.25), 1.2).unwrap()).unwrap();
+            let good = to_bytes(&toy).unwrap();
             let c = Container::parse(&good).unwrap();
             let mut w = ContainerWriter::new(ModelKind::Cascades);
             for (i, (t, b)) in c.sections().enumerate() {

@@ -57,5 +57,6 @@ pub mod render;
 pub mod scoring;
 pub mod sheets;
 pub mod svm;
+pub mod verifier;
 
 pub use crate::rng;

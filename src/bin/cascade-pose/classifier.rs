@@ -12,7 +12,7 @@ use cascade_pose::train::hierarchy::HierarchyOptions;
 use std::path::PathBuf;
 use std::time::Instant;
 
-fn number(flag: &str, v: Option<&String>) -> Result<usize, String> {
+pub(crate) fn number(flag: &str, v: Option<&String>) -> Result<usize, String> {
     v.ok_or_else(|| format!("{flag} needs a value"))?
         .parse()
         .map_err(|_| format!("{flag} needs a non-negative integer"))
@@ -26,9 +26,9 @@ fn list(flag: &str, v: Option<&String>) -> Result<Vec<usize>, String> {
 }
 
 /// Where the crops come from: the data folder and the options of `train data`.
-struct DataArgs {
-    root: PathBuf,
-    options: DataOptions,
+pub(crate) struct DataArgs {
+    pub(crate) root: PathBuf,
+    pub(crate) options: DataOptions,
 }
 
 /// Rendered people per class of the data set's 192 classes for the classifier: three times the
@@ -37,7 +37,7 @@ struct DataArgs {
 pub const RENDERS_PER_CLASS: usize = 48;
 
 impl DataArgs {
-    fn new() -> Self {
+    pub(crate) fn new() -> Self {
         Self {
             root: PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data")),
             options: DataOptions { renders_per_class: RENDERS_PER_CLASS, ..DataOptions::default() },
@@ -45,7 +45,7 @@ impl DataArgs {
     }
 
     /// Takes a data flag; false if `flag` is not one.
-    fn take(&mut self, flag: &str, it: &mut std::slice::Iter<'_, String>) -> Result<bool, String> {
+    pub(crate) fn take(&mut self, flag: &str, it: &mut std::slice::Iter<'_, String>) -> Result<bool, String> {
         match flag {
             "--data" => self.root = PathBuf::from(it.next().ok_or("--data needs a folder")?),
             "--data-seed" => self.options.seed = number(flag, it.next())? as u64,
@@ -55,7 +55,7 @@ impl DataArgs {
         Ok(true)
     }
 
-    fn build(&self) -> Result<(DataSources, TrainingSet), String> {
+    pub(crate) fn build(&self) -> Result<(DataSources, TrainingSet), String> {
         let t = Instant::now();
         let (sources, notes) = DataSources::load(&self.root).map_err(|e| e.to_string())?;
         for n in &notes {
@@ -232,6 +232,35 @@ pub fn train_cascades(args: &[String]) -> Result<(), String> {
     Ok(())
 }
 
+/// Photos in gray, and the boxes of their people.
+pub(crate) type BoxedPhotos = (Vec<cascade_pose::image::GrayImage>, Vec<Vec<[f32; 4]>>);
+
+/// The TUD training photos in gray, and the boxes of their people.
+pub(crate) fn tud_training_photos(sources: &DataSources) -> Result<BoxedPhotos, String> {
+    let mut people_photos: Vec<(std::path::PathBuf, Vec<[f32; 4]>)> = Vec::new();
+    for p in sources.people.iter().filter(|p| p.dataset == Dataset::Tud && p.split == Split::Train) {
+        let Some(b) = p.bbox else { continue };
+        match people_photos.iter_mut().find(|(path, _)| *path == p.image_path) {
+            Some((_, boxes)) => boxes.push(b),
+            None => people_photos.push((p.image_path.clone(), vec![b])),
+        }
+    }
+    if people_photos.is_empty() {
+        return Err("no TUD training photos with boxed people (../shared/data/tud-pedestrians)".into());
+    }
+    let mut photos = Vec::with_capacity(people_photos.len());
+    for (path, _) in &people_photos {
+        let rgb = cascade_pose::train::datasets::load_rgb(path).map_err(|e| e.to_string())?;
+        let rgba = image::DynamicImage::ImageRgb8(rgb).to_rgba8();
+        let view = cascade_pose::image::RgbaView::new(rgba.as_raw(), rgba.width() as usize, rgba.height() as usize)
+            .map_err(|e| e.to_string())?;
+        let mut g = cascade_pose::image::GrayImage::default();
+        g.set_from_rgba(&view);
+        photos.push(g);
+    }
+    Ok((photos, people_photos.into_iter().map(|(_, b)| b).collect()))
+}
+
 /// How many hard-negative passes, and whether they also mine photos with people.
 struct Passes {
     count: usize,
@@ -257,30 +286,7 @@ fn hard_negative_passes(
     };
     let (train_images, test_images) = (load(Split::Train)?, load(Split::Test)?);
     // The TUD training photos, with their people's boxes: --person-negatives mines them too.
-    let mut people_photos: Vec<(std::path::PathBuf, Vec<[f32; 4]>)> = Vec::new();
-    if around_people {
-        for p in sources.people.iter().filter(|p| p.dataset == Dataset::Tud && p.split == Split::Train) {
-            let Some(b) = p.bbox else { continue };
-            match people_photos.iter_mut().find(|(path, _)| *path == p.image_path) {
-                Some((_, boxes)) => boxes.push(b),
-                None => people_photos.push((p.image_path.clone(), vec![b])),
-            }
-        }
-        if people_photos.is_empty() {
-            return Err("--person-negatives needs the TUD training photos".into());
-        }
-    }
-    let mut photos = Vec::with_capacity(people_photos.len());
-    for (path, _) in &people_photos {
-        let rgb = cascade_pose::train::datasets::load_rgb(path).map_err(|e| e.to_string())?;
-        let rgba = image::DynamicImage::ImageRgb8(rgb).to_rgba8();
-        let view = cascade_pose::image::RgbaView::new(rgba.as_raw(), rgba.width() as usize, rgba.height() as usize)
-            .map_err(|e| e.to_string())?;
-        let mut g = cascade_pose::image::GrayImage::default();
-        g.set_from_rgba(&view);
-        photos.push(g);
-    }
-    let boxes: Vec<Vec<[f32; 4]>> = people_photos.into_iter().map(|(_, b)| b).collect();
+    let (photos, boxes) = if around_people { tud_training_photos(sources)? } else { (Vec::new(), Vec::new()) };
     let mining = MiningOptions::default();
     let measure =
         cascade_pose::detect::DetectOptions { cascades: 100, ..cascade_pose::detect::DetectOptions::default() };
