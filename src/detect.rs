@@ -420,6 +420,16 @@ impl Detector {
     fn peaks(&mut self, out: &mut Vec<Detection>) -> Result<()> {
         out.clear();
         let stride = self.options.stride_px;
+        // Verification first (crate::verify): each candidate's score becomes sqrt(saliency · p),
+        // and those below min_score go before the refinement, which is what costs.
+        if let Some(v) = self.model.verifier() {
+            for c in &mut self.candidates {
+                let m = v.margin(&self.hists[c.level], (c.x, c.y), &mut self.verify_buf)?;
+                c.score = (c.score * v.probability(m)).sqrt();
+            }
+            let min = self.options.min_score;
+            self.candidates.retain(|c| c.score >= min);
+        }
         // Local refinement: each candidate moves to the best of its half-stride neighbours, on the
         // model's histogram grid.
         let g = self.model.hist_grid_px();
@@ -434,21 +444,21 @@ impl Detector {
                 if x < 0 || y < 0 || x as usize + WINDOW_WIDTH_PX > w || y as usize + WINDOW_HEIGHT_PX > h {
                     continue;
                 }
-                let s = self.saliency(c.level, x as usize, y as usize)?;
+                let (x, y) = (x as usize, y as usize);
+                let mut s = self.saliency(c.level, x, y)?;
+                if let Some(v) = self.model.verifier() {
+                    // p ≤ 1: a neighbour whose sqrt(saliency) is no better cannot win.
+                    if s.sqrt() <= best.score {
+                        continue;
+                    }
+                    let m = v.margin(&self.hists[c.level], (x, y), &mut self.verify_buf)?;
+                    s = (s * v.probability(m)).sqrt();
+                }
                 if s > best.score {
-                    best = Candidate { score: s, level: c.level, x: x as usize, y: y as usize };
+                    best = Candidate { score: s, level: c.level, x, y };
                 }
             }
             self.candidates[i] = best;
-        }
-        // Verification: each refined candidate's score becomes sqrt(saliency · p) (crate::verify).
-        if let Some(v) = self.model.verifier() {
-            for c in &mut self.candidates {
-                let m = v.margin(&self.hists[c.level], (c.x, c.y), &mut self.verify_buf)?;
-                c.score = (c.score * v.probability(m)).sqrt();
-            }
-            let min = self.options.min_score;
-            self.candidates.retain(|c| c.score >= min);
         }
         self.candidates.sort_by(|a, b| {
             b.score.total_cmp(&a.score).then(a.level.cmp(&b.level)).then(a.y.cmp(&b.y)).then(a.x.cmp(&b.x))
