@@ -43,6 +43,11 @@ fn stages(c: &mut Criterion) {
         let mut group = c.benchmark_group("hog");
         group.throughput(Throughput::Elements((w * h) as u64));
         group.bench_function(BenchmarkId::new("gray", &label), |b| b.iter(|| gray.set_from_rgba(black_box(&view))));
+        // One pyramid step of the detector (scale 1.2), bilinear in fixed point.
+        let mut smaller = GrayImage::new(w * 5 / 6, h * 5 / 6).unwrap();
+        group.bench_function(BenchmarkId::new("resample to 5/6", &label), |b| {
+            b.iter(|| smaller.resample_from(black_box(&gray)))
+        });
         let mut votes = vec![Vote::default(); w];
         group.bench_function(BenchmarkId::new("gradients+votes", &label), |b| {
             b.iter(|| {

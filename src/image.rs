@@ -172,15 +172,32 @@ impl GrayImage {
             (p0, (p0 + 1).min(src_len - 1), ((p >> 8) & 0xFF) as u32)
         };
         let dw = self.width;
+        // The x positions of `position` without a division per pixel: the numerator
+        // (2x + 1) * (sw << 16) grows by a fixed step, its quotient and remainder by 2 * dw are
+        // carried along (exactly the same integers).
+        let den = 2 * dw as i64;
+        let step = 2 * ((sw as i64) << 16);
+        let (step_q, step_r) = (step / den, step % den);
+        let (first_q, first_r) = (((sw as i64) << 16) / den, ((sw as i64) << 16) % den);
+        let last = ((sw as i64) - 1) << 16;
         for y in 0..self.height {
             let (y0, y1, wy) = position(y, sh, self.height);
             let (r0, r1) = (src.row(y0), src.row(y1));
             let out = &mut self.data[y * self.width..(y + 1) * self.width];
-            for (x, o) in out.iter_mut().enumerate() {
-                let (x0, x1, wx) = position(x, sw, dw);
+            let (mut q, mut r) = (first_q, first_r);
+            for o in out.iter_mut() {
+                let p = (q - (1 << 15)).clamp(0, last);
+                let x0 = (p >> 16) as usize;
+                let (x1, wx) = ((x0 + 1).min(sw - 1), ((p >> 8) & 0xFF) as u32);
                 let top = u32::from(r0[x0]) * (256 - wx) + u32::from(r0[x1]) * wx;
                 let bottom = u32::from(r1[x0]) * (256 - wx) + u32::from(r1[x1]) * wx;
                 *o = ((top * (256 - wy) + bottom * wy + (1 << 15)) >> 16) as u8;
+                q += step_q;
+                r += step_r;
+                if r >= den {
+                    r -= den;
+                    q += 1;
+                }
             }
         }
     }
@@ -228,6 +245,52 @@ mod tests {
         let mut half = GrayImage::new(4, 1).unwrap();
         half.resample_from(&GrayImage::from_vec(8, 1, ramp).unwrap());
         assert_eq!(half.data(), &[5, 25, 45, 65]);
+    }
+
+    #[test]
+    fn resampling_gives_the_pixels_of_the_per_pixel_division_at_any_sizes() {
+        // The reference: every position by its own division, as the function is specified.
+        fn reference(src: &GrayImage, w: usize, h: usize) -> Vec<u8> {
+            let position = |i: usize, src_len: usize, dst_len: usize| {
+                let p = ((2 * i as i64 + 1) * ((src_len as i64) << 16) / (2 * dst_len as i64) - (1 << 15))
+                    .clamp(0, ((src_len as i64) - 1) << 16);
+                let p0 = (p >> 16) as usize;
+                (p0, (p0 + 1).min(src_len - 1), ((p >> 8) & 0xFF) as u32)
+            };
+            let mut out = Vec::with_capacity(w * h);
+            for y in 0..h {
+                let (y0, y1, wy) = position(y, src.height(), h);
+                for x in 0..w {
+                    let (x0, x1, wx) = position(x, src.width(), w);
+                    let top = u32::from(src.get(x0, y0)) * (256 - wx) + u32::from(src.get(x1, y0)) * wx;
+                    let bottom = u32::from(src.get(x0, y1)) * (256 - wx) + u32::from(src.get(x1, y1)) * wx;
+                    out.push(((top * (256 - wy) + bottom * wy + (1 << 15)) >> 16) as u8);
+                }
+            }
+            out
+        }
+        let mut s = 12345u32;
+        for (sw, sh, w, h) in [
+            (640, 480, 533, 400),
+            (641, 37, 534, 30),
+            (7, 5, 3, 2),
+            (1, 1, 1, 1),
+            (100, 3, 99, 3),
+            (96, 160, 80, 133),
+            (3, 2, 7, 5),
+            (320, 240, 640, 480),
+        ] {
+            let px: Vec<u8> = (0..sw * sh)
+                .map(|_| {
+                    s = s.wrapping_mul(1_103_515_245).wrapping_add(12345);
+                    (s >> 24) as u8
+                })
+                .collect();
+            let src = GrayImage::from_vec(sw, sh, px).unwrap();
+            let mut dst = GrayImage::new(w, h).unwrap();
+            dst.resample_from(&src);
+            assert_eq!(dst.data(), reference(&src, w, h), "{sw}x{sh} -> {w}x{h}");
+        }
     }
 
     #[test]
