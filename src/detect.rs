@@ -421,13 +421,14 @@ impl Detector {
         out.clear();
         let stride = self.options.stride_px;
         // Verification first (crate::verify): each candidate's score becomes sqrt(saliency · p),
-        // and those below min_score go before the refinement, which is what costs.
+        // and those that refinement is unlikely to lift to min_score go before it, since it is
+        // what costs (a half-stride move changes a score by less than a quarter, as a rule).
         if let Some(v) = self.model.verifier() {
             for c in &mut self.candidates {
                 let m = v.margin(&self.hists[c.level], (c.x, c.y), &mut self.verify_buf)?;
                 c.score = (c.score * v.probability(m)).sqrt();
             }
-            let min = self.options.min_score;
+            let min = REFINE_FROM * self.options.min_score;
             self.candidates.retain(|c| c.score >= min);
         }
         // Local refinement: each candidate moves to the best of its half-stride neighbours, on the
@@ -459,6 +460,10 @@ impl Detector {
                 }
             }
             self.candidates[i] = best;
+        }
+        if self.model.verifier().is_some() {
+            let min = self.options.min_score;
+            self.candidates.retain(|c| c.score >= min);
         }
         self.candidates.sort_by(|a, b| {
             b.score.total_cmp(&a.score).then(a.level.cmp(&b.level)).then(a.y.cmp(&b.y)).then(a.x.cmp(&b.x))
@@ -560,6 +565,9 @@ impl Detector {
         ]
     }
 }
+
+/// With a verifier, candidates scoring at least this fraction of `min_score` are refined.
+const REFINE_FROM: f32 = 0.75;
 
 /// Intersection over union of two boxes `[x1, y1, x2, y2]`.
 pub fn iou(a: &[f32; 4], b: &[f32; 4]) -> f32 {
