@@ -149,6 +149,13 @@ pub struct Detector {
     pub windows: (usize, usize),
     /// Rejector evaluations (blocks read) in the last frame: the scan's and the refinement's.
     pub evaluations: usize,
+    /// The votes of each detection of the last frame, one run of `classes` per detection, in the
+    /// order of `out` ([`Detector::detection_votes`]).
+    detection_votes: Vec<u32>,
+    /// The last frame's saliency map, row-major, and its width and height in cells
+    /// ([`Detector::saliency_map`]).
+    saliency_cells: Vec<f32>,
+    saliency_size: (usize, usize),
 }
 
 impl Detector {
@@ -208,6 +215,7 @@ impl Detector {
             first_scale: o.min_height_px / BODY_HEIGHT_PX,
             ..PyramidOptions::default()
         })?;
+        let model_classes = model.classes().len();
         Ok(Self {
             verify_buf: vec![0.0; Verifier::block_len(model.binning().bins())],
             box_scale: model.verifier().map_or(1.0, Verifier::box_scale),
@@ -223,6 +231,10 @@ impl Detector {
             votes: Vec::new(),
             windows: (0, 0),
             evaluations: 0,
+            // Room for every person's votes, so that keeping them never allocates.
+            detection_votes: Vec::with_capacity(o.max_people * model_classes),
+            saliency_cells: Vec::new(),
+            saliency_size: (0, 0),
         })
     }
 
@@ -394,6 +406,7 @@ impl Detector {
         // never reach min_score.
         let gate =
             if self.model.verifier().is_some() { self.options.min_score.powi(2) } else { self.options.min_score };
+        self.clear_saliency_map();
         for level in 0..levels {
             let (w, h) = (self.hists[level].width(), self.hists[level].height());
             for y in (0..=h - WINDOW_HEIGHT_PX).step_by(stride) {
@@ -402,6 +415,7 @@ impl Detector {
                     self.windows.0 += 1;
                     if score > 0.0 {
                         self.windows.1 += 1;
+                        self.mark_saliency(level, x, y, score);
                     }
                     if score >= gate {
                         self.candidates.push(Candidate { score, level, x, y });
@@ -419,6 +433,7 @@ impl Detector {
     /// The errors of classification (none for a valid detector).
     fn peaks(&mut self, out: &mut Vec<Detection>) -> Result<()> {
         out.clear();
+        self.detection_votes.clear();
         let stride = self.options.stride_px;
         // Local refinement: each candidate moves to the best of its half-stride neighbours, on the
         // model's histogram grid.
@@ -487,6 +502,7 @@ impl Detector {
             let spread = joint_spread(self.model.classes(), votes).unwrap_or([f32::INFINITY; JOINT_COUNT]);
             let joint_confidence = spread.map(|s| c.score * (-(s / 8.0).powi(2)).exp());
             let joints_3d = self.model.mean_pose_3d(votes).unwrap_or([[0.0; 3]; JOINT_COUNT]);
+            self.detection_votes.extend_from_slice(votes);
             out.push(Detection {
                 joints_3d,
                 joint_confidence,
@@ -549,6 +565,62 @@ impl Detector {
             (c.y as f32 + cy + half_height) * sy - b,
         ]
     }
+
+    /// The votes over the model's classes of detection `i` of the last frame (in the order
+    /// [`Detector::detect`] wrote them), `classes().len()` counts; `None` past the last detection.
+    pub fn detection_votes(&self, i: usize) -> Option<&[u32]> {
+        let n = self.model.classes().len();
+        self.detection_votes.get(i * n..(i + 1) * n)
+    }
+
+    /// The last frame's saliency map: for each `cell_px` x `cell_px` square of the frame (cell
+    /// `(cx, cy)` covers frame pixels `[cx * cell_px, (cx + 1) * cell_px)` and likewise in y), the
+    /// highest saliency of any window, at any level, whose body centre lies in it; 0 where there was
+    /// none or the filter dropped it. `cell_px` is the window stride; the grid covers the frame
+    /// (rounded up), not its border.
+    pub fn saliency_map(&self) -> SaliencyMap<'_> {
+        let (width, height) = self.saliency_size;
+        SaliencyMap { values: &self.saliency_cells, width, height, cell_px: self.options.stride_px }
+    }
+
+    /// Sizes the saliency map for the frame of the pyramid and zeroes it (allocating only for a frame
+    /// larger than any before).
+    fn clear_saliency_map(&mut self) {
+        let b = 2 * self.options.border_px;
+        let cell = self.options.stride_px;
+        let size = (self.base.0.saturating_sub(b).div_ceil(cell), self.base.1.saturating_sub(b).div_ceil(cell));
+        self.saliency_size = size;
+        self.saliency_cells.clear();
+        self.saliency_cells.resize(size.0 * size.1, 0.0);
+    }
+
+    /// Raises the saliency map's cell under the body centre of window (x, y) of `level` to `score`.
+    fn mark_saliency(&mut self, level: usize, x: usize, y: usize, score: f32) {
+        let (sx, sy) = self.level_scale(level);
+        let b = self.options.border_px as f32;
+        let cell = self.options.stride_px as f32;
+        let fx = ((x as f32 + BODY_CENTRE_X) * sx - b) / cell;
+        let fy = ((y as f32 + (BODY_TOP_Y + BODY_BOTTOM_Y) / 2.0) * sy - b) / cell;
+        let (w, h) = self.saliency_size;
+        if fx >= 0.0 && fy >= 0.0 && (fx as usize) < w && (fy as usize) < h {
+            let v = &mut self.saliency_cells[fy as usize * w + fx as usize];
+            *v = v.max(score);
+        }
+    }
+}
+
+/// A saliency map ([`Detector::saliency_map`]): `width` x `height` cells, row-major, each the peak
+/// saliency in [0, 1] of the windows centred in it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SaliencyMap<'a> {
+    /// The cells, row-major.
+    pub values: &'a [f32],
+    /// Cells per row.
+    pub width: usize,
+    /// Rows.
+    pub height: usize,
+    /// Frame pixels per cell side.
+    pub cell_px: usize,
 }
 
 /// Intersection over union of two boxes `[x1, y1, x2, y2]`.
@@ -754,5 +826,32 @@ mod tests {
         assert!(Detector::new(model(), &DetectOptions { cascades: 50, online_seed: Some(1), ..options() }).is_ok());
         assert_eq!(iou(&[0.0, 0.0, 2.0, 2.0], &[1.0, 1.0, 3.0, 3.0]), 1.0 / 7.0);
         assert_eq!(iou(&[0.0, 0.0, 1.0, 1.0], &[2.0, 2.0, 3.0, 3.0]), 0.0);
+    }
+
+    #[test]
+    fn each_detection_keeps_its_votes_and_the_saliency_map_peaks_under_it() {
+        let mut d = Detector::new(model(), &options()).unwrap();
+        let mut out = Vec::new();
+        d.detect(&frame(true), &mut out).unwrap();
+        assert_eq!(out.len(), 1);
+        // Every cascade voted for class 0 only.
+        assert_eq!(d.detection_votes(0), Some(&[20, 0][..]));
+        assert_eq!(d.detection_votes(1), None);
+        let map = d.saliency_map();
+        assert_eq!((map.width, map.height, map.cell_px), (300usize.div_ceil(8), 260usize.div_ceil(8), 8));
+        assert_eq!(map.values.len(), map.width * map.height);
+        let peak = map.values.iter().copied().fold(0.0, f32::max);
+        assert_eq!(peak, 1.0);
+        // The detection's body centre is in a cell at the peak.
+        let b = out[0].bbox;
+        let (cx, cy) = (((b[0] + b[2]) / 2.0) as usize / 8, ((b[1] + b[3]) / 2.0) as usize / 8);
+        let near = (cy.saturating_sub(1)..=cy + 1)
+            .flat_map(|y| (cx.saturating_sub(1)..=cx + 1).map(move |x| (x, y)))
+            .any(|(x, y)| map.values[y * map.width + x] == 1.0);
+        assert!(near, "no peak near ({cx}, {cy})");
+        // A blank frame: no votes kept, an empty map of the same size.
+        d.detect(&frame(false), &mut out).unwrap();
+        assert_eq!(d.detection_votes(0), None);
+        assert!(d.saliency_map().values.iter().all(|&v| v == 0.0));
     }
 }
