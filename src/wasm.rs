@@ -244,13 +244,143 @@ impl FrameProcessor {
     }
 
     /// `{gray, integral, cells, total}`: milliseconds per stage of the last `process()`.
-    #[wasm_bindgen(js_name = stageMs)]
+    #[wasm_bindgen(js_name = stageMs, unchecked_return_type = "FrameStageMs")]
     pub fn stage_ms(&self) -> Result<JsValue, JsError> {
         serde_wasm_bindgen::to_value(&self.stage_ms).map_err(|e| JsError::new(&e.to_string()))
     }
 }
 
-/// Options accepted by `new PoseDetector(modelBytes, options)`; every field optional.
+/// TypeScript types of what the JS surface takes and returns, added to the generated `.d.ts`; the
+/// methods below name them with `unchecked_return_type` and `unchecked_param_type`.
+#[wasm_bindgen(typescript_custom_section)]
+const TS_TYPES: &'static str = r#"
+/** The 13 joints, in keypoint order. Left and right are the person's own. */
+export type JointName =
+  | "head" | "left_shoulder" | "right_shoulder" | "left_elbow" | "right_elbow" | "left_wrist" | "right_wrist"
+  | "left_hip" | "right_hip" | "left_knee" | "right_knee" | "left_ankle" | "right_ankle";
+
+/** A frame for `PoseDetector.detect`: an `ImageData`, or its three fields (RGBA bytes, rows top to bottom). */
+export interface RgbaFrame {
+  data: Uint8Array | Uint8ClampedArray;
+  width: number;
+  height: number;
+}
+
+/** Options of `PoseDetector.fromBytes` / `new PoseDetector`; every one optional. */
+export interface PoseDetectorOptions {
+  /** Window stride, px of each pyramid level (8); a multiple of the model's 4 px grid, at most 96. */
+  stridePx?: number;
+  /** Ratio between pyramid levels, in (1, 2] (1.2). */
+  scaleStep?: number;
+  /** Cascades a window gets, `nc` (100; at most the stored 100 unless `seed` is set). */
+  cascades?: number;
+  /** Cascades tried first, `nf`: a window none of them votes for is dropped (10; 0 = none). */
+  filterCascades?: number;
+  /** The least score (peak votes / cascades) of a person, in (0, 1] (0.2). */
+  minScore?: number;
+  /** People overlapping a stronger one by more than this IoU are dropped, in [0, 1] (0.3). */
+  maxOverlap?: number;
+  /** The most people reported (16). */
+  maxPeople?: number;
+  /** Draw each window's cascades on line from this seed (a non-negative integer); unset: the stored ensemble. */
+  seed?: number;
+  /** Replicated border around the frame, px, so that people filling it are found (0). */
+  borderPx?: number;
+  /** The height of the smallest person sought, px, in [32, 192] (96). */
+  minHeightPx?: number;
+}
+
+/** A 2D keypoint in frame pixels (x right, y down); `score` in [0, 1]. */
+export interface Keypoint {
+  name: JointName;
+  x: number;
+  y: number;
+  score: number;
+}
+
+/** A 3D keypoint, metres, body-centred: Z up, the person facing +Y at viewpoint 0. */
+export interface Keypoint3D {
+  name: JointName;
+  x: number;
+  y: number;
+  z: number;
+}
+
+/** One person found by `PoseDetector.detect`. */
+export interface Pose {
+  /** Body box `[x1, y1, x2, y2]`, frame pixels: head top to ground, half as wide as tall. */
+  box: [number, number, number, number];
+  /** Saliency: the winning class's votes over the cascades, in (0, 1]. */
+  score: number;
+  keypoints: Keypoint[];
+  keypoints3D: Keypoint3D[];
+  /** Viewpoint θ of the winning class, radians: 0 = seen from the front, counter-clockwise seen from above. */
+  viewpoint: number;
+  /** Gait phase µ of the winning class, in [0, 1); 0 = right heel strike. */
+  phase: number;
+  /** The winning class, an index into `classes().classes`. */
+  class: number;
+  /** The votes over every class (`classes().classes.length` of them), normalised to sum 1. */
+  classScores: Float32Array;
+}
+
+/** Milliseconds of each stage of the last `PoseDetector.detect()`. */
+export interface StageMs {
+  gray: number;
+  pyramid: number;
+  histograms: number;
+  /** The scan: every window classified. */
+  cascades: number;
+  /** Refinement, suppression and the poses. */
+  peaks: number;
+}
+
+/** Milliseconds of each stage of the last `FrameProcessor.process()`. */
+export interface FrameStageMs {
+  gray: number;
+  integral: number;
+  cells: number;
+  total: number;
+}
+
+/** One pose class of the model: a place on the pose-viewpoint torus. */
+export interface PoseClass {
+  /** θ of the class centre, radians. */
+  viewpoint: number;
+  /** µ of the class centre, in [0, 1). */
+  phase: number;
+  /** Its row in a views x phases layout. */
+  viewIndex: number;
+  /** Its column in a views x phases layout. */
+  phaseIndex: number;
+}
+
+/**
+ * The model's classes. With `grid` true, class `k` is view `floor(k / phases)`, phase `k % phases`
+ * of a `views` x `phases` torus grid; otherwise `views` is the number of classes and `phases` 1.
+ */
+export interface PoseClasses {
+  grid: boolean;
+  views: number;
+  phases: number;
+  classes: PoseClass[];
+}
+
+/**
+ * The last frame's saliency map: `width` x `height` cells, row-major; cell (cx, cy) covers frame
+ * pixels [cx * cellPx, (cx + 1) * cellPx) x [cy * cellPx, (cy + 1) * cellPx) and holds the highest
+ * saliency, in [0, 1], of the windows whose body centre lies in it (any pyramid level). 0 x 0 before
+ * the first frame and after `reset()`.
+ */
+export interface SaliencyMap {
+  width: number;
+  height: number;
+  cellPx: number;
+  values: Float32Array;
+}
+"#;
+
+/// Options accepted by `PoseDetector.fromBytes(modelBytes, options)`; every field optional.
 #[derive(Debug, Default, Deserialize)]
 #[serde(rename_all = "camelCase")]
 struct JsDetectOptions {
@@ -279,6 +409,25 @@ impl JsDetectOptions {
         "borderPx",
         "minHeightPx",
     ];
+
+    /// The core's options: the JS numbers checked to be integers where the core wants counts.
+    fn to_core(&self) -> Result<DetectOptions, JsError> {
+        let d = DetectOptions::default();
+        let index =
+            |name, v: Option<f64>, default| v.map(|v| to_index(name, v)).transpose().map(|v| v.unwrap_or(default));
+        Ok(DetectOptions {
+            stride_px: index("stridePx", self.stride_px, d.stride_px)?,
+            scale_step: self.scale_step.unwrap_or(d.scale_step),
+            cascades: index("cascades", self.cascades, d.cascades)?,
+            filter_cascades: index("filterCascades", self.filter_cascades, d.filter_cascades)?,
+            min_score: self.min_score.unwrap_or(d.min_score),
+            max_overlap: self.max_overlap.unwrap_or(d.max_overlap),
+            max_people: index("maxPeople", self.max_people, d.max_people)?,
+            online_seed: self.seed.map(|v| to_index("seed", v)).transpose()?.map(|v| v as u64),
+            border_px: index("borderPx", self.border_px, d.border_px)?,
+            min_height_px: self.min_height_px.unwrap_or(d.min_height_px),
+        })
+    }
 }
 
 /// Milliseconds of each stage of the last `PoseDetector.detect()`.
@@ -309,7 +458,8 @@ struct JsKeypoint3d {
     z: f32,
 }
 
-/// One person, shaped like the pose APIs of TF.js pose-detection.
+/// One person, shaped like the pose APIs of TF.js pose-detection (`classScores` is added as a
+/// `Float32Array` after serialisation).
 #[derive(Debug, Serialize)]
 #[serde(rename_all = "camelCase")]
 struct JsPose {
@@ -354,13 +504,41 @@ impl From<&Detection> for JsPose {
     }
 }
 
+/// One class of `classes()`.
+#[derive(Debug, Serialize)]
+#[serde(rename_all = "camelCase")]
+struct JsPoseClass {
+    viewpoint: f32,
+    phase: f32,
+    view_index: usize,
+    phase_index: usize,
+}
+
+/// What `classes()` returns.
+#[derive(Debug, Serialize)]
+struct JsPoseClasses {
+    grid: bool,
+    views: usize,
+    phases: usize,
+    classes: Vec<JsPoseClass>,
+}
+
+fn serde_error(e: serde_wasm_bindgen::Error) -> JsError {
+    JsError::new(&e.to_string())
+}
+
+/// A property of a JS object, `undefined` if it has none (or is not an object).
+fn property(object: &JsValue, key: &str) -> JsValue {
+    js_sys::Reflect::get(object, &JsValue::from_str(key)).unwrap_or(JsValue::UNDEFINED)
+}
+
 /// Finds people and their pose in frames with a cascades model (`models/cascades-vN.bin`).
 ///
 /// ```text
-/// const d = new PoseDetector(new Uint8Array(await (await fetch(url)).arrayBuffer()), {cascades: 100});
-/// d.setFrameSize(w, h);
-/// new Uint8Array(memory.buffer, d.inputPtr(), d.inputLen()).set(rgba);
-/// const poses = d.detect();   // [{box, score, keypoints: [{name, x, y, score}], keypoints3D, viewpoint, phase}]
+/// const d = PoseDetector.fromBytes(new Uint8Array(await (await fetch(url)).arrayBuffer()), {minHeightPx: 64});
+/// const poses = d.detect(imageData);  // [{box, score, keypoints: [{name, x, y, score}], keypoints3D, viewpoint, phase, class, classScores}]
+/// d.saliency();                       // {width, height, cellPx, values: Float32Array}
+/// // Or zero-copy: d.setFrameSize(w, h); new Uint8Array(memory.buffer, d.inputPtr(), d.inputLen()).set(rgba); d.detect();
 /// ```
 #[wasm_bindgen]
 pub struct PoseDetector {
@@ -371,36 +549,21 @@ pub struct PoseDetector {
     found: Vec<Detection>,
     stages: JsStageMs,
     clock: Clock,
+    /// Whether a frame was detected since construction or `reset()` (the saliency map is its).
+    has_frame: bool,
 }
 
 #[wasm_bindgen]
 impl PoseDetector {
-    /// `new PoseDetector(modelBytes, {stridePx = 8, scaleStep = 1.2, cascades = 100,
-    /// filterCascades = 10, minScore = 0.2, maxOverlap = 0.3, maxPeople = 16, seed, borderPx = 0,
-    /// minHeightPx = 96})` (`seed`: cascades drawn on line; `borderPx`: a replicated border so that
-    /// people filling the frame are found; `minHeightPx`: the smallest person sought, 32-192 px).
-    /// Throws on a
-    /// bad model (naming what is wrong with it) or an invalid or unknown option.
+    /// `new PoseDetector(modelBytes, options)`: the same as `PoseDetector.fromBytes`.
     #[wasm_bindgen(constructor)]
-    pub fn new(model: &[u8], options: JsValue) -> Result<PoseDetector, JsError> {
-        let opts: JsDetectOptions = js_options(options, JsDetectOptions::KEYS, "PoseDetector")?;
-        let d = DetectOptions::default();
-        let options = DetectOptions {
-            stride_px: opts.stride_px.map(|v| to_index("stridePx", v)).transpose()?.unwrap_or(d.stride_px),
-            scale_step: opts.scale_step.unwrap_or(d.scale_step),
-            cascades: opts.cascades.map(|v| to_index("cascades", v)).transpose()?.unwrap_or(d.cascades),
-            filter_cascades: opts
-                .filter_cascades
-                .map(|v| to_index("filterCascades", v))
-                .transpose()?
-                .unwrap_or(d.filter_cascades),
-            min_score: opts.min_score.unwrap_or(d.min_score),
-            max_overlap: opts.max_overlap.unwrap_or(d.max_overlap),
-            max_people: opts.max_people.map(|v| to_index("maxPeople", v)).transpose()?.unwrap_or(d.max_people),
-            online_seed: opts.seed.map(|v| to_index("seed", v)).transpose()?.map(|v| v as u64),
-            border_px: opts.border_px.map(|v| to_index("borderPx", v)).transpose()?.unwrap_or(d.border_px),
-            min_height_px: opts.min_height_px.unwrap_or(d.min_height_px),
-        };
+    pub fn new(
+        model: &[u8],
+        #[wasm_bindgen(unchecked_param_type = "PoseDetectorOptions")] options: Option<JsValue>,
+    ) -> Result<PoseDetector, JsError> {
+        let opts: JsDetectOptions =
+            js_options(options.unwrap_or(JsValue::UNDEFINED), JsDetectOptions::KEYS, "PoseDetector")?;
+        let options = opts.to_core()?;
         let model = crate::model::cascades::from_bytes(model).map_err(js_error)?;
         let found = Vec::with_capacity(options.max_people);
         Ok(Self {
@@ -411,7 +574,22 @@ impl PoseDetector {
             found,
             stages: JsStageMs::default(),
             clock: Clock::new(),
+            has_frame: false,
         })
+    }
+
+    /// `PoseDetector.fromBytes(modelBytes, {stridePx = 8, scaleStep = 1.2, cascades = 100,
+    /// filterCascades = 10, minScore = 0.2, maxOverlap = 0.3, maxPeople = 16, seed, borderPx = 0,
+    /// minHeightPx = 96})`, with `modelBytes` a model file's bytes (`Uint8Array`, fetched by the
+    /// caller). `seed`: cascades drawn on line; `borderPx`: a replicated border so that people
+    /// filling the frame are found; `minHeightPx`: the smallest person sought, 32-192 px. Throws on
+    /// a bad model (naming what is wrong with it) or an invalid or unknown option.
+    #[wasm_bindgen(js_name = fromBytes)]
+    pub fn from_bytes(
+        model: &[u8],
+        #[wasm_bindgen(unchecked_param_type = "PoseDetectorOptions")] options: Option<JsValue>,
+    ) -> Result<PoseDetector, JsError> {
+        Self::new(model, options)
     }
 
     /// Sizes the input buffer for `width` x `height` RGBA frames. Throws for a zero or too large side.
@@ -436,30 +614,30 @@ impl PoseDetector {
         self.rgba.len()
     }
 
-    /// The people in the frame in the input buffer, strongest first. Throws if no frame size was
-    /// set.
-    pub fn detect(&mut self) -> Result<JsValue, JsError> {
-        let t0 = self.clock.now_ms();
-        let view = RgbaView::new(&self.rgba, self.size.0, self.size.1).map_err(js_error)?;
-        self.gray.set_from_rgba(&view);
-        let gray = self.clock.now_ms() - t0;
-        let clock = &self.clock;
-        let s = self.detector.detect_timed(&self.gray, &mut self.found, &mut || clock.now_ms()).map_err(js_error)?;
-        self.stages =
-            JsStageMs { gray, pyramid: s.pyramid, histograms: s.histograms, cascades: s.cascades, peaks: s.peaks };
-        let poses: Vec<JsPose> = self.found.iter().map(JsPose::from).collect();
-        serde_wasm_bindgen::to_value(&poses).map_err(|e| JsError::new(&e.to_string()))
+    /// The people in `frame` (an `ImageData` or `{data, width, height}` with `data` a `Uint8Array`
+    /// or `Uint8ClampedArray` of `width * height * 4` RGBA bytes, copied once into the input
+    /// buffer), or without one in the frame already in the input buffer; strongest first. Throws on
+    /// a bad frame (leaving the detector as it was) or, without one, if no frame size was set.
+    #[wasm_bindgen(unchecked_return_type = "Pose[]")]
+    pub fn detect(
+        &mut self,
+        #[wasm_bindgen(unchecked_param_type = "ImageData | RgbaFrame")] frame: Option<JsValue>,
+    ) -> Result<JsValue, JsError> {
+        if let Some(frame) = frame {
+            self.copy_frame(&frame)?;
+        }
+        self.detect_input()
     }
 
     /// Copies `data` (`width * height * 4` RGBA bytes) into the input buffer and detects. Throws on
     /// a size or length mismatch.
-    #[wasm_bindgen(js_name = detectRgba)]
+    #[wasm_bindgen(js_name = detectRgba, unchecked_return_type = "Pose[]")]
     pub fn detect_rgba(&mut self, data: &[u8], width: f64, height: f64) -> Result<JsValue, JsError> {
         let (w, h) = (to_index("width", width)?, to_index("height", height)?);
         RgbaView::new(data, w, h).map_err(js_error)?;
         self.set_frame_size(width, height)?;
         self.rgba.copy_from_slice(data);
-        self.detect()
+        self.detect_input()
     }
 
     /// Milliseconds the last `detect()` took (gray conversion, pyramid, histograms, scan, peaks):
@@ -478,9 +656,65 @@ impl PoseDetector {
 
     /// Milliseconds of each stage of the last `detect()`: `{gray, pyramid, histograms, cascades,
     /// peaks}` (the cascades stage is the scan; peaks is refinement, suppression and poses).
-    #[wasm_bindgen(js_name = stageMs)]
+    #[wasm_bindgen(js_name = stageMs, unchecked_return_type = "StageMs")]
     pub fn stage_ms(&self) -> Result<JsValue, JsError> {
-        serde_wasm_bindgen::to_value(&self.stages).map_err(|e| JsError::new(&e.to_string()))
+        serde_wasm_bindgen::to_value(&self.stages).map_err(serde_error)
+    }
+
+    /// Forgets everything about past frames: the last poses, stage times and saliency map. Frames
+    /// are detected independently today (nothing carries over from one to the next but reused
+    /// buffers, which are kept), so this only clears what `saliency()` and `stageMs()` report; call
+    /// it on a change of source, as a tracker's state will be forgotten here too.
+    pub fn reset(&mut self) {
+        self.found.clear();
+        self.stages = JsStageMs::default();
+        self.has_frame = false;
+    }
+
+    /// The model's pose classes, `{grid, views, phases, classes: [{viewpoint, phase, viewIndex,
+    /// phaseIndex}]}`, in class order (the order of a pose's `classScores`).
+    #[wasm_bindgen(unchecked_return_type = "PoseClasses")]
+    pub fn classes(&self) -> Result<JsValue, JsError> {
+        let model = self.detector.model();
+        let n = model.classes().len();
+        let (views, phases) = match model.grid() {
+            (v, p) if v * p == n && n > 0 => (v, p),
+            _ => (n, 1),
+        };
+        let grid = model.grid() == (views, phases);
+        let classes = model
+            .classes()
+            .iter()
+            .enumerate()
+            .map(|(k, c)| JsPoseClass {
+                viewpoint: c.theta_rad,
+                phase: c.mu,
+                view_index: k / phases,
+                phase_index: k % phases,
+            })
+            .collect();
+        serde_wasm_bindgen::to_value(&JsPoseClasses { grid, views, phases, classes }).map_err(serde_error)
+    }
+
+    /// The last frame's saliency map, `{width, height, cellPx, values: Float32Array}` (a copy):
+    /// each cell the highest saliency of the windows whose body centre lies in it; 0 x 0 before the
+    /// first frame and after `reset()`.
+    #[wasm_bindgen(unchecked_return_type = "SaliencyMap")]
+    pub fn saliency(&self) -> Result<JsValue, JsError> {
+        let map = self.detector.saliency_map();
+        let (values, width, height) =
+            if self.has_frame { (map.values, map.width, map.height) } else { (&[][..], 0, 0) };
+        let out = js_sys::Object::new();
+        let set = |key: &str, value: &JsValue| {
+            js_sys::Reflect::set(&out, &JsValue::from_str(key), value)
+                .map(|_| ())
+                .map_err(|_| JsError::new("saliency: could not build the result"))
+        };
+        set("width", &JsValue::from(width as u32))?;
+        set("height", &JsValue::from(height as u32))?;
+        set("cellPx", &JsValue::from(map.cell_px as u32))?;
+        set("values", &js_sys::Float32Array::from(values).into())?;
+        Ok(out.into())
     }
 
     /// The skeleton's bones as pairs of keypoint indices, flattened: `[a0, b0, a1, b1, ...]`.
@@ -490,8 +724,75 @@ impl PoseDetector {
     }
 
     /// The skeleton's joint names, in keypoint order.
-    #[wasm_bindgen(js_name = jointNames)]
+    #[wasm_bindgen(js_name = jointNames, unchecked_return_type = "JointName[]")]
     pub fn joint_names() -> Vec<JsValue> {
         JOINT_NAMES.iter().map(|n| JsValue::from_str(n)).collect()
+    }
+}
+
+impl PoseDetector {
+    /// Checks `frame` (`{data, width, height}`) and copies its bytes into the input buffer; on an
+    /// error the detector is unchanged.
+    fn copy_frame(&mut self, frame: &JsValue) -> Result<(), JsError> {
+        const SHAPE: &str =
+            "an ImageData or {data, width, height} with data a Uint8Array or Uint8ClampedArray of RGBA bytes";
+        if !frame.is_object() {
+            return Err(JsError::new(&format!("detect(frame): frame must be {SHAPE}")));
+        }
+        let number = |key: &'static str| {
+            property(frame, key)
+                .as_f64()
+                .ok_or_else(|| {
+                    JsError::new(&format!("detect(frame): frame.{key} must be a number; frame must be {SHAPE}"))
+                })
+                .and_then(|v| to_index(key, v))
+        };
+        let (w, h) = (number("width")?, number("height")?);
+        crate::image::check_frame_size(w, h).map_err(js_error)?;
+        let data = property(frame, "data");
+        let bytes = if let Some(a) = data.dyn_ref::<js_sys::Uint8ClampedArray>() {
+            js_sys::Uint8Array::new_with_byte_offset_and_length(&a.buffer(), a.byte_offset(), a.length())
+        } else if let Some(a) = data.dyn_ref::<js_sys::Uint8Array>() {
+            a.clone()
+        } else {
+            return Err(JsError::new(&format!(
+                "detect(frame): frame.data must be a Uint8Array or Uint8ClampedArray; frame must be {SHAPE}"
+            )));
+        };
+        let expected = w * h * 4;
+        if bytes.length() as usize != expected {
+            let e = crate::Error::BufferLength { width: w, height: h, expected, actual: bytes.length() as usize };
+            return Err(js_error(e));
+        }
+        self.rgba.resize(expected, 0);
+        bytes.copy_to(&mut self.rgba);
+        self.size = (w, h);
+        Ok(())
+    }
+
+    /// Detects in the frame in the input buffer and converts the people for JS.
+    fn detect_input(&mut self) -> Result<JsValue, JsError> {
+        let t0 = self.clock.now_ms();
+        let view = RgbaView::new(&self.rgba, self.size.0, self.size.1).map_err(js_error)?;
+        self.gray.set_from_rgba(&view);
+        let gray = self.clock.now_ms() - t0;
+        let clock = &self.clock;
+        let s = self.detector.detect_timed(&self.gray, &mut self.found, &mut || clock.now_ms()).map_err(js_error)?;
+        self.has_frame = true;
+        self.stages =
+            JsStageMs { gray, pyramid: s.pyramid, histograms: s.histograms, cascades: s.cascades, peaks: s.peaks };
+        let poses: Vec<JsPose> = self.found.iter().map(JsPose::from).collect();
+        let array = serde_wasm_bindgen::to_value(&poses).map_err(serde_error)?;
+        let key = JsValue::from_str("classScores");
+        let mut scores = Vec::new();
+        for (i, pose) in js_sys::Array::from(&array).iter().enumerate() {
+            let votes = self.detector.detection_votes(i).unwrap_or(&[]);
+            let total: u32 = votes.iter().sum();
+            scores.clear();
+            scores.extend(votes.iter().map(|&v| if total > 0 { v as f32 / total as f32 } else { 0.0 }));
+            js_sys::Reflect::set(&pose, &key, &js_sys::Float32Array::from(&scores[..]).into())
+                .map_err(|_| JsError::new("detect: could not attach classScores"))?;
+        }
+        Ok(array)
     }
 }

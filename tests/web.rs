@@ -129,7 +129,8 @@ fn the_shipped_cascades_vote_in_the_browser_as_natively() {
 fn the_pose_detector_returns_named_keypoints_and_rejects_bad_input() {
     use cascade_pose::wasm::PoseDetector;
     let blob = include_bytes!("../models/cascades-v1.bin");
-    let mut d = PoseDetector::new(blob, options(r#"{"cascades": 20, "filterCascades": 5, "stridePx": 16}"#)).unwrap();
+    let mut d =
+        PoseDetector::new(blob, Some(options(r#"{"cascades": 20, "filterCascades": 5, "stridePx": 16}"#))).unwrap();
     let (w, h) = (200usize, 240usize);
     let poses = d.detect_rgba(&frame(w, h, 10), w as f64, h as f64).unwrap();
     let poses: js_sys::Array = poses.dyn_into().unwrap();
@@ -139,8 +140,8 @@ fn the_pose_detector_returns_named_keypoints_and_rejects_bad_input() {
         let ms = js_sys::Reflect::get(&stages, &stage.into()).unwrap().as_f64().unwrap();
         assert!(ms >= 0.0 && ms <= d.last_ms() + 1e-9, "{stage}: {ms}");
     }
-    assert!(PoseDetector::new(blob, options(r#"{"borderPx": 16}"#)).is_ok());
-    assert!(PoseDetector::new(blob, options(r#"{"borderPx": -1}"#)).is_err());
+    assert!(PoseDetector::new(blob, Some(options(r#"{"borderPx": 16}"#))).is_ok());
+    assert!(PoseDetector::new(blob, Some(options(r#"{"borderPx": -1}"#))).is_err());
     for p in poses.iter() {
         let keypoints: js_sys::Array = js_sys::Reflect::get(&p, &"keypoints".into()).unwrap().dyn_into().unwrap();
         assert_eq!(keypoints.length(), 13);
@@ -155,9 +156,9 @@ fn the_pose_detector_returns_named_keypoints_and_rejects_bad_input() {
     // A corrupt model, an unknown option and a bad value throw.
     let mut bad = blob.to_vec();
     bad[40] ^= 1;
-    assert!(PoseDetector::new(&bad, JsValue::UNDEFINED).is_err());
-    assert!(PoseDetector::new(blob, options(r#"{"stride": 8}"#)).is_err());
-    assert!(PoseDetector::new(blob, options(r#"{"cascades": 0}"#)).is_err());
+    assert!(PoseDetector::new(&bad, None).is_err());
+    assert!(PoseDetector::new(blob, Some(options(r#"{"stride": 8}"#))).is_err());
+    assert!(PoseDetector::new(blob, Some(options(r#"{"cascades": 0}"#))).is_err());
     assert!(d.detect_rgba(&[0; 10], 2.0, 2.0).is_err());
 }
 
@@ -179,4 +180,64 @@ fn the_shipped_detector_finds_the_golden_people_in_the_browser() {
         text += &frames::describe(run, &found);
     }
     assert_eq!(text, frames::GOLDEN);
+}
+
+/// `PoseDetector.fromBytes` and `detect(frame)` on a frame object, as a page passes an `ImageData`:
+/// the golden walkers are found, each with class scores that sum to 1 over the model's classes, the
+/// saliency map has them, `reset()` forgets the frame, and bad frames throw and change nothing.
+#[wasm_bindgen_test]
+fn the_pose_detector_reads_frame_objects_and_reports_class_scores_and_saliency() {
+    use cascade_pose::wasm::PoseDetector;
+    use js_sys::{Array, Float32Array, Object, Reflect, Uint8ClampedArray};
+    let get = |o: &JsValue, k: &str| Reflect::get(o, &k.into()).unwrap();
+    let (w, h, px) = frames::pgm(frames::PEOPLE_PGM);
+    let rgba: Vec<u8> = px.iter().flat_map(|&v| [v, v, v, 255]).collect();
+    let frame = Object::new();
+    Reflect::set(&frame, &"data".into(), &Uint8ClampedArray::from(&rgba[..])).unwrap();
+    Reflect::set(&frame, &"width".into(), &(w as u32).into()).unwrap();
+    Reflect::set(&frame, &"height".into(), &(h as u32).into()).unwrap();
+    let mut d = PoseDetector::from_bytes(include_bytes!("../models/cascades-v2.bin"), None).unwrap();
+    assert_eq!(get(&d.saliency().unwrap(), "width").as_f64(), Some(0.0), "no frame yet");
+    let poses: Array = d.detect(Some(frame.clone().into())).unwrap().dyn_into().unwrap();
+    assert_eq!(poses.length(), 2, "the golden frame has two walkers");
+    let classes = d.classes().unwrap();
+    assert_eq!((get(&classes, "views").as_f64(), get(&classes, "phases").as_f64()), (Some(8.0), Some(8.0)));
+    assert_eq!(Array::from(&get(&classes, "classes")).length(), 64);
+    for p in poses.iter() {
+        let scores: Float32Array = get(&p, "classScores").dyn_into().unwrap();
+        assert_eq!(scores.length(), 64);
+        let scores = scores.to_vec();
+        assert!((scores.iter().sum::<f32>() - 1.0).abs() < 1e-4, "{scores:?}");
+        let class = get(&p, "class").as_f64().unwrap() as usize;
+        assert!(scores[class] > 0.0);
+    }
+    let map = d.saliency().unwrap();
+    let (mw, mh) = (get(&map, "width").as_f64().unwrap(), get(&map, "height").as_f64().unwrap());
+    assert_eq!((mw, mh, get(&map, "cellPx").as_f64().unwrap()), (40.0, 30.0, 8.0));
+    let values: Float32Array = get(&map, "values").dyn_into().unwrap();
+    assert_eq!(values.length() as f64, mw * mh);
+    let best = get(&poses.get(0), "score").as_f64().unwrap() as f32;
+    // The map is the scan's; refinement may move a person to a stronger window next to it.
+    let peak = values.to_vec().iter().copied().fold(0.0, f32::max);
+    assert!((0.2..=best).contains(&peak), "map peak {peak}, best person {best}");
+    // The zero-copy path and the frame object see the same frame.
+    let again: Array = d.detect(None).unwrap().dyn_into().unwrap();
+    assert_eq!(again.length(), 2);
+    // Bad frames throw, and the next good call still works.
+    let short = Object::new();
+    Reflect::set(&short, &"data".into(), &Uint8ClampedArray::new_with_length(10)).unwrap();
+    Reflect::set(&short, &"width".into(), &(w as u32).into()).unwrap();
+    Reflect::set(&short, &"height".into(), &(h as u32).into()).unwrap();
+    let mut err = |v: JsValue| match d.detect(Some(v)) {
+        Ok(_) => String::from("no error"),
+        Err(e) => get(&JsValue::from(e), "message").as_string().unwrap_or_default(),
+    };
+    assert!(err(short.into()).contains("needs 307200"));
+    assert!(err(JsValue::from(3)).contains("ImageData"));
+    assert!(err(Object::new().into()).contains("frame.width"));
+    assert_eq!(d.input_len(), w * h * 4, "a rejected frame changes nothing");
+    d.reset();
+    assert_eq!(get(&d.saliency().unwrap(), "width").as_f64(), Some(0.0));
+    let poses: Array = d.detect(Some(frame.into())).unwrap().dyn_into().unwrap();
+    assert_eq!(poses.length(), 2);
 }
