@@ -380,6 +380,17 @@ export interface SaliencyMap {
 }
 "#;
 
+#[wasm_bindgen]
+extern "C" {
+    /// What `PoseDetector.detect` takes: any JS value, typed for TypeScript (checked by `copy_frame`).
+    #[wasm_bindgen(typescript_type = "ImageData | RgbaFrame")]
+    pub type JsFrame;
+    /// What `PoseDetector.fromBytes` takes as options: any JS value, typed for TypeScript (checked by
+    /// `js_options`).
+    #[wasm_bindgen(typescript_type = "PoseDetectorOptions")]
+    pub type JsDetectorOptions;
+}
+
 /// Options accepted by `PoseDetector.fromBytes(modelBytes, options)`; every field optional.
 #[derive(Debug, Default, Deserialize)]
 #[serde(rename_all = "camelCase")]
@@ -557,12 +568,9 @@ pub struct PoseDetector {
 impl PoseDetector {
     /// `new PoseDetector(modelBytes, options)`: the same as `PoseDetector.fromBytes`.
     #[wasm_bindgen(constructor)]
-    pub fn new(
-        model: &[u8],
-        #[wasm_bindgen(unchecked_param_type = "PoseDetectorOptions")] options: Option<JsValue>,
-    ) -> Result<PoseDetector, JsError> {
+    pub fn new(model: &[u8], options: Option<JsDetectorOptions>) -> Result<PoseDetector, JsError> {
         let opts: JsDetectOptions =
-            js_options(options.unwrap_or(JsValue::UNDEFINED), JsDetectOptions::KEYS, "PoseDetector")?;
+            js_options(options.map_or(JsValue::UNDEFINED, JsValue::from), JsDetectOptions::KEYS, "PoseDetector")?;
         let options = opts.to_core()?;
         let model = crate::model::cascades::from_bytes(model).map_err(js_error)?;
         let found = Vec::with_capacity(options.max_people);
@@ -585,10 +593,7 @@ impl PoseDetector {
     /// filling the frame are found; `minHeightPx`: the smallest person sought, 32-192 px. Throws on
     /// a bad model (naming what is wrong with it) or an invalid or unknown option.
     #[wasm_bindgen(js_name = fromBytes)]
-    pub fn from_bytes(
-        model: &[u8],
-        #[wasm_bindgen(unchecked_param_type = "PoseDetectorOptions")] options: Option<JsValue>,
-    ) -> Result<PoseDetector, JsError> {
+    pub fn from_bytes(model: &[u8], options: Option<JsDetectorOptions>) -> Result<PoseDetector, JsError> {
         Self::new(model, options)
     }
 
@@ -619,12 +624,9 @@ impl PoseDetector {
     /// buffer), or without one in the frame already in the input buffer; strongest first. Throws on
     /// a bad frame (leaving the detector as it was) or, without one, if no frame size was set.
     #[wasm_bindgen(unchecked_return_type = "Pose[]")]
-    pub fn detect(
-        &mut self,
-        #[wasm_bindgen(unchecked_param_type = "ImageData | RgbaFrame")] frame: Option<JsValue>,
-    ) -> Result<JsValue, JsError> {
+    pub fn detect(&mut self, frame: Option<JsFrame>) -> Result<JsValue, JsError> {
         if let Some(frame) = frame {
-            self.copy_frame(&frame)?;
+            self.copy_frame(frame.as_ref())?;
         }
         self.detect_input()
     }

@@ -15,6 +15,10 @@ fn options(json: &str) -> JsValue {
     js_sys::JSON::parse(json).unwrap()
 }
 
+fn detector_options(json: &str) -> cascade_pose::wasm::JsDetectorOptions {
+    options(json).unchecked_into()
+}
+
 /// A frame with a bright square on a dark background whose position depends on `shift`.
 fn frame(w: usize, h: usize, shift: usize) -> Vec<u8> {
     let mut out = vec![0u8; w * h * 4];
@@ -130,7 +134,8 @@ fn the_pose_detector_returns_named_keypoints_and_rejects_bad_input() {
     use cascade_pose::wasm::PoseDetector;
     let blob = include_bytes!("../models/cascades-v1.bin");
     let mut d =
-        PoseDetector::new(blob, Some(options(r#"{"cascades": 20, "filterCascades": 5, "stridePx": 16}"#))).unwrap();
+        PoseDetector::new(blob, Some(detector_options(r#"{"cascades": 20, "filterCascades": 5, "stridePx": 16}"#)))
+            .unwrap();
     let (w, h) = (200usize, 240usize);
     let poses = d.detect_rgba(&frame(w, h, 10), w as f64, h as f64).unwrap();
     let poses: js_sys::Array = poses.dyn_into().unwrap();
@@ -140,8 +145,8 @@ fn the_pose_detector_returns_named_keypoints_and_rejects_bad_input() {
         let ms = js_sys::Reflect::get(&stages, &stage.into()).unwrap().as_f64().unwrap();
         assert!(ms >= 0.0 && ms <= d.last_ms() + 1e-9, "{stage}: {ms}");
     }
-    assert!(PoseDetector::new(blob, Some(options(r#"{"borderPx": 16}"#))).is_ok());
-    assert!(PoseDetector::new(blob, Some(options(r#"{"borderPx": -1}"#))).is_err());
+    assert!(PoseDetector::new(blob, Some(detector_options(r#"{"borderPx": 16}"#))).is_ok());
+    assert!(PoseDetector::new(blob, Some(detector_options(r#"{"borderPx": -1}"#))).is_err());
     for p in poses.iter() {
         let keypoints: js_sys::Array = js_sys::Reflect::get(&p, &"keypoints".into()).unwrap().dyn_into().unwrap();
         assert_eq!(keypoints.length(), 13);
@@ -157,8 +162,8 @@ fn the_pose_detector_returns_named_keypoints_and_rejects_bad_input() {
     let mut bad = blob.to_vec();
     bad[40] ^= 1;
     assert!(PoseDetector::new(&bad, None).is_err());
-    assert!(PoseDetector::new(blob, Some(options(r#"{"stride": 8}"#))).is_err());
-    assert!(PoseDetector::new(blob, Some(options(r#"{"cascades": 0}"#))).is_err());
+    assert!(PoseDetector::new(blob, Some(detector_options(r#"{"stride": 8}"#))).is_err());
+    assert!(PoseDetector::new(blob, Some(detector_options(r#"{"cascades": 0}"#))).is_err());
     assert!(d.detect_rgba(&[0; 10], 2.0, 2.0).is_err());
 }
 
@@ -198,7 +203,7 @@ fn the_pose_detector_reads_frame_objects_and_reports_class_scores_and_saliency()
     Reflect::set(&frame, &"height".into(), &(h as u32).into()).unwrap();
     let mut d = PoseDetector::from_bytes(include_bytes!("../models/cascades-v2.bin"), None).unwrap();
     assert_eq!(get(&d.saliency().unwrap(), "width").as_f64(), Some(0.0), "no frame yet");
-    let poses: Array = d.detect(Some(frame.clone().into())).unwrap().dyn_into().unwrap();
+    let poses: Array = d.detect(Some(frame.clone().unchecked_into())).unwrap().dyn_into().unwrap();
     assert_eq!(poses.length(), 2, "the golden frame has two walkers");
     let classes = d.classes().unwrap();
     assert_eq!((get(&classes, "views").as_f64(), get(&classes, "phases").as_f64()), (Some(8.0), Some(8.0)));
@@ -228,7 +233,7 @@ fn the_pose_detector_reads_frame_objects_and_reports_class_scores_and_saliency()
     Reflect::set(&short, &"data".into(), &Uint8ClampedArray::new_with_length(10)).unwrap();
     Reflect::set(&short, &"width".into(), &(w as u32).into()).unwrap();
     Reflect::set(&short, &"height".into(), &(h as u32).into()).unwrap();
-    let mut err = |v: JsValue| match d.detect(Some(v)) {
+    let mut err = |v: JsValue| match d.detect(Some(v.unchecked_into())) {
         Ok(_) => String::from("no error"),
         Err(e) => get(&JsValue::from(e), "message").as_string().unwrap_or_default(),
     };
@@ -238,6 +243,6 @@ fn the_pose_detector_reads_frame_objects_and_reports_class_scores_and_saliency()
     assert_eq!(d.input_len(), w * h * 4, "a rejected frame changes nothing");
     d.reset();
     assert_eq!(get(&d.saliency().unwrap(), "width").as_f64(), Some(0.0));
-    let poses: Array = d.detect(Some(frame.into())).unwrap().dyn_into().unwrap();
+    let poses: Array = d.detect(Some(frame.unchecked_into())).unwrap().dyn_into().unwrap();
     assert_eq!(poses.length(), 2);
 }
