@@ -575,9 +575,10 @@ impl Detector {
 
     /// The last frame's saliency map: for each `cell_px` x `cell_px` square of the frame (cell
     /// `(cx, cy)` covers frame pixels `[cx * cell_px, (cx + 1) * cell_px)` and likewise in y), the
-    /// highest saliency of any window, at any level, whose body centre lies in it; 0 where there was
-    /// none or the filter dropped it. `cell_px` is the window stride; the grid covers the frame
-    /// (rounded up), not its border.
+    /// highest saliency of any window, at any level, whose body centre lies in it, a window of a
+    /// coarser level covering the cells of its stride at that level's scale; 0 where there was none
+    /// or the filter dropped it. `cell_px` is the window stride; the grid covers the frame (rounded
+    /// up), not its border.
     pub fn saliency_map(&self) -> SaliencyMap<'_> {
         let (width, height) = self.saliency_size;
         SaliencyMap { values: &self.saliency_cells, width, height, cell_px: self.options.stride_px }
@@ -594,20 +595,32 @@ impl Detector {
         self.saliency_cells.resize(size.0 * size.1, 0.0);
     }
 
-    /// Raises the saliency map's cell under the body centre of window (x, y) of `level` to `score`.
+    /// Raises to `score` the saliency map's cells under the stride-sized square, at `level`'s scale,
+    /// centred on the body centre of window (x, y) of `level`.
     fn mark_saliency(&mut self, level: usize, x: usize, y: usize, score: f32) {
         let (sx, sy) = self.level_scale(level);
         let b = self.options.border_px as f32;
-        let cell = self.options.stride_px as f32;
-        let fx = ((x as f32 + BODY_CENTRE_X) * sx - b) / cell;
-        let fy = ((y as f32 + (BODY_TOP_Y + BODY_BOTTOM_Y) / 2.0) * sy - b) / cell;
+        let stride = self.options.stride_px as f32;
+        // The square in cells (a cell is a stride of the frame): one cell at scale 1, more above.
+        let (cx, cy) = (((x as f32 + BODY_CENTRE_X) * sx - b) / stride, ((y as f32 + BODY_MID_Y) * sy - b) / stride);
+        let (hx, hy) = ((sx - 1.0).max(0.0) / 2.0, (sy - 1.0).max(0.0) / 2.0);
         let (w, h) = self.saliency_size;
-        if fx >= 0.0 && fy >= 0.0 && (fx as usize) < w && (fy as usize) < h {
-            let v = &mut self.saliency_cells[fy as usize * w + fx as usize];
-            *v = v.max(score);
+        let span = |c: f32, half: f32, n: usize| {
+            let (lo, hi) = ((c - half).floor().max(0.0), (c + half).floor().min(n as f32 - 1.0));
+            (lo as usize, hi as usize, lo <= hi)
+        };
+        let ((x0, x1, in_x), (y0, y1, in_y)) = (span(cx, hx, w), span(cy, hy, h));
+        if !(in_x && in_y) {
+            return;
+        }
+        for row in self.saliency_cells[y0 * w..(y1 + 1) * w].chunks_exact_mut(w) {
+            row[x0..=x1].iter_mut().for_each(|v| *v = v.max(score));
         }
     }
 }
+
+/// The height of the window's body centre, window pixels.
+const BODY_MID_Y: f32 = (BODY_TOP_Y + BODY_BOTTOM_Y) / 2.0;
 
 /// A saliency map ([`Detector::saliency_map`]): `width` x `height` cells, row-major, each the peak
 /// saliency in [0, 1] of the windows centred in it.
