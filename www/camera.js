@@ -1,4 +1,5 @@
-// camera.js: frame sources for the demo: the webcam (getUserMedia), a video file and an image file.
+// camera.js: frame sources for the demo: the webcam (getUserMedia), a video file, the bundled sample
+// clip (a video at a URL) and an image file.
 //
 // Every opener resolves to a Source with one small interface, so main.js never asks which kind it has:
 //
@@ -57,15 +58,33 @@ export async function openVideoFile(file) {
   }
 }
 
-/** Decodes an image file (a File or Blob) once; its single frame is "new" until grabbed. */
-export async function openImageFile(file) {
+/** Plays the video at `url` (the bundled sample clip) in a loop. */
+export async function openVideoUrl(url, label) {
+  const video = newVideoElement();
+  video.loop = true;
+  video.src = url;
+  try {
+    return await startVideo(video, label, () => {
+      video.removeAttribute('src');
+      video.load();
+    });
+  } catch (error) {
+    throw new Error(`could not play ${label} (${url}): ${error.message}; bash scripts/make-sample.sh makes it`);
+  }
+}
+
+/**
+ * Decodes an image file (a File or Blob) once; its single frame is "new" until grabbed, or, with
+ * `repeat`, always (the image is processed over and over, as a still video: for timing).
+ */
+export async function openImageFile(file, { repeat = false } = {}) {
   let bitmap;
   try {
     bitmap = await createImageBitmap(file);
   } catch (error) {
     throw new Error(`could not decode the image file ${file.name ?? ''}: ${error.message}`);
   }
-  return new ImageSource(bitmap, file.name ?? 'image');
+  return new ImageSource(bitmap, file.name ?? 'image', repeat);
 }
 
 /** A muted, inline video element. It is never attached to the page: the renderer draws its frames. */
@@ -141,9 +160,10 @@ class VideoSource {
 
 /** A decoded still image. */
 class ImageSource {
-  constructor(bitmap, label) {
+  constructor(bitmap, label, repeat) {
     this.bitmap = bitmap;
     this.label = label;
+    this.repeat = repeat;
     this.grabbed = false;
   }
 
@@ -156,7 +176,7 @@ class ImageSource {
   }
 
   hasNewFrame() {
-    return !this.grabbed && this.bitmap !== null;
+    return (this.repeat || !this.grabbed) && this.bitmap !== null;
   }
 
   /** A copy of the image (the original stays here, so it can be processed again after a parameter change). */

@@ -1,29 +1,25 @@
-// renderer.js: draws a processed frame and its HOG orientation glyphs.
+// renderer.js: draws a frame and what the detector found in it.
 //
-// Two canvases stacked at the same size: #frame holds the video frame, #overlay only the glyphs (so
-// the glyphs can be checked or screenshotted on their own). Both canvases have the frame's
-// size in pixels and are scaled together by CSS, so glyph coordinates are frame pixels.
+// Two canvases stacked at the same size: #frame holds the video frame, #overlay everything drawn
+// over it (so drawings can be checked or screenshotted on their own). Both have the frame's size in
+// pixels and are scaled together by CSS, so overlay coordinates are frame pixels.
 //
-// The glyphs follow skimage's `hog(..., visualize=True)`: in every cell, for every orientation bin, a
-// line segment through the cell centre along the EDGE direction (the bin's gradient angle + π/2: a
-// vertical edge has a horizontal gradient and is drawn as a vertical line). Its length is proportional
-// to the bin's value in [0, 1] times `gain` (display only; at gain 1 a value of 1 spans the cell, and
-// the product is capped there); its opacity grows with the value too, so weak bins fade into the frame
-// instead of cluttering it. Values come normalised by the local contrast (each cell by its 3x3
-// neighbourhood, as a HOG block sees it), so faint texture and strong edges both show.
+// On the overlay, per person: the body box, the skeleton (the library's skeletonEdges; each bone as
+// sure as its less sure joint), the joints, a viewpoint arrow on an ellipse at the feet (the way the
+// person faces, seen from the camera: θ = 0 faces the camera, θ = π/2 shows the left side, so the
+// person faces image-left), and the score. The selected person is drawn thicker, in yellow. Under
+// them, if shown, the saliency map (each cell's peak saliency as a translucent heat colour); over
+// them, the name of the joint under the mouse.
 
-/** Glyphs are batched into this many opacity levels: one path and one stroke() per level. */
-const OPACITY_LEVELS = 8;
-
-/** Bins below this value (after the gain) are not drawn: compression noise on flat areas would
- * otherwise cover the frame in faint dots. */
-const MIN_DRAWN_VALUE = 0.15;
-
-/** Default display gain: each neighbourhood's strongest bin already spans its cell. */
-export const DEFAULT_GLYPH_GAIN = 1;
-
-/** Glyph colour (bright green reads well on both dark and light video). */
-const GLYPH_RGB = '64, 255, 128';
+/** Person colours, cycled by rank; the selected person is drawn in SELECTED_COLOR. */
+const COLORS = ['#4dd0e1', '#ff8a65', '#aed581', '#ba68c8', '#4fc3f7', '#f06292', '#90a4ae', '#dce775'];
+const SELECTED_COLOR = '#ffeb3b';
+/** Joints less sure than this are not drawn, nor the bones that end in them. */
+const MIN_JOINT_SCORE = 0.02;
+/** How near (frame px) the mouse must be to a joint for its name to show. */
+export const HOVER_RADIUS_PX = 10;
+/** Saliency below this is left transparent, so the frame stays visible where nothing votes. */
+const MIN_SHOWN_SALIENCY = 0.05;
 
 export class Renderer {
   /**
@@ -35,31 +31,62 @@ export class Renderer {
     this.overlayCanvas = overlayCanvas;
     this.frameCtx = frameCanvas.getContext('2d');
     this.overlayCtx = overlayCanvas.getContext('2d');
-    this.edgeDirections = new Float64Array(0); // [dx0, dy0, dx1, dy1, ...] for the current bin angles
-    this.edgeDirectionsFor = []; // the bin angles they were computed from
-    this.gain = DEFAULT_GLYPH_GAIN; // glyph length and opacity = min(1, gain * value)
-    this.last = null; // {glyphs, grid, binAnglesRad} of the last frame drawn, for setGain()
+    this.edges = []; // [[a, b], ...] keypoint index pairs
+    this.showSaliency = false;
+    this.selected = -1; // index into the last poses, -1 for none
+    this.hover = null; // {x, y} in frame px, or null
+    this.last = null; // {poses, saliency} of the last frame drawn
+    this.saliencyCanvas = new OffscreenCanvas(1, 1);
   }
 
-  /**
-   * Draws `bitmap` and the glyphs of its HOG cells.
-   * @param {ImageBitmap} bitmap the frame that was processed (not closed here)
-   * @param {Float32Array} glyphs gridHeight*gridWidth*bins values in [0, 1], cells row-major, bins innermost
-   * @param {{gridWidth: number, gridHeight: number, bins: number, cellSizePx: number}} grid
-   * @param {ArrayLike<number>} binAnglesRad gradient angle at the centre of each bin (x right, y down)
-   */
-  draw(bitmap, glyphs, grid, binAnglesRad) {
+  /** The skeleton's bones from PoseDetector.skeletonEdges() (flat index pairs). */
+  setSkeleton(flatEdges) {
+    this.edges = [];
+    for (let i = 0; i + 1 < flatEdges.length; i += 2) this.edges.push([flatEdges[i], flatEdges[i + 1]]);
+  }
+
+  /** Draws `bitmap` (not closed here) and what was found in it. */
+  draw(bitmap, poses, saliency) {
     this.#resize(bitmap.width, bitmap.height);
     this.frameCtx.drawImage(bitmap, 0, 0);
-    this.last = { glyphs, grid, binAnglesRad };
-    this.#drawGlyphs(glyphs, grid, binAnglesRad);
+    this.last = { poses, saliency };
+    this.redraw();
   }
 
-  /** Sets the display gain (> 0) and redraws the last frame's glyphs with it. */
-  setGain(gain) {
-    if (!(gain > 0)) throw new Error(`glyph gain must be a number above 0, got ${gain}`);
-    this.gain = gain;
-    if (this.last) this.#drawGlyphs(this.last.glyphs, this.last.grid, this.last.binAnglesRad);
+  /** Draws the overlay of the last frame again (after a selection, hover or display change). */
+  redraw() {
+    const ctx = this.overlayCtx;
+    ctx.clearRect(0, 0, this.overlayCanvas.width, this.overlayCanvas.height);
+    if (!this.last) return;
+    const { poses, saliency } = this.last;
+    if (this.showSaliency) this.#drawSaliency(saliency);
+    poses.forEach((pose, i) => this.#drawPose(pose, i === this.selected ? SELECTED_COLOR : COLORS[i % COLORS.length], i === this.selected));
+    this.#drawHover(poses);
+  }
+
+  /** The index of the person at frame pixel (x, y): the smallest box holding it, or -1. */
+  personAt(x, y) {
+    let best = -1;
+    let bestArea = Infinity;
+    (this.last?.poses ?? []).forEach((p, i) => {
+      const [x1, y1, x2, y2] = p.box;
+      const area = (x2 - x1) * (y2 - y1);
+      if (x >= x1 && x <= x2 && y >= y1 && y <= y2 && area < bestArea) [best, bestArea] = [i, area];
+    });
+    return best;
+  }
+
+  /** The joint nearest frame pixel (x, y) within HOVER_RADIUS_PX: {pose, keypoint} or null. */
+  jointAt(x, y) {
+    let best = null;
+    let bestD = HOVER_RADIUS_PX;
+    for (const [pose, p] of (this.last?.poses ?? []).entries()) {
+      for (const k of p.keypoints) {
+        const d = Math.hypot(k.x - x, k.y - y);
+        if (k.score >= MIN_JOINT_SCORE && d <= bestD) [best, bestD] = [{ pose, keypoint: k }, d];
+      }
+    }
+    return best;
   }
 
   #resize(width, height) {
@@ -70,53 +97,114 @@ export class Renderer {
     }
   }
 
-  #drawGlyphs(glyphs, { gridWidth, gridHeight, bins, cellSizePx }, binAnglesRad) {
+  #drawSaliency({ width, height, cellPx, values }) {
+    if (width === 0 || height === 0) return;
+    const c = this.saliencyCanvas;
+    if (c.width !== width || c.height !== height) [c.width, c.height] = [width, height];
+    const cctx = c.getContext('2d');
+    const image = cctx.createImageData(width, height);
+    for (let i = 0; i < values.length; i++) {
+      const v = values[i];
+      if (!(v >= MIN_SHOWN_SALIENCY)) continue;
+      const [r, g, b] = heat(v);
+      image.data.set([r, g, b, Math.round(90 + 140 * v)], 4 * i);
+    }
+    cctx.putImageData(image, 0, 0);
     const ctx = this.overlayCtx;
-    ctx.clearRect(0, 0, this.overlayCanvas.width, this.overlayCanvas.height);
-    if (glyphs.length !== gridWidth * gridHeight * bins) {
-      throw new Error(`glyph array has ${glyphs.length} values, a ${gridWidth}x${gridHeight} grid of ${bins} bins needs ${gridWidth * gridHeight * bins}`);
-    }
-    const directions = this.#edgeDirections(binAnglesRad);
-    const halfCell = cellSizePx / 2;
-    const gain = this.gain;
-    const paths = Array.from({ length: OPACITY_LEVELS }, () => new Path2D());
-    let i = 0;
-    for (let gy = 0; gy < gridHeight; gy++) {
-      const cy = (gy + 0.5) * cellSizePx;
-      for (let gx = 0; gx < gridWidth; gx++) {
-        const cx = (gx + 0.5) * cellSizePx;
-        for (let b = 0; b < bins; b++, i++) {
-          const value = Math.min(1, gain * glyphs[i]);
-          if (!(value >= MIN_DRAWN_VALUE)) continue; // also skips NaN
-          const half = value * halfCell;
-          const dx = directions[2 * b] * half;
-          const dy = directions[2 * b + 1] * half;
-          const path = paths[Math.min(OPACITY_LEVELS - 1, Math.floor(value * OPACITY_LEVELS))];
-          path.moveTo(cx - dx, cy - dy);
-          path.lineTo(cx + dx, cy + dy);
-        }
-      }
-    }
-    ctx.lineWidth = 1;
-    ctx.lineCap = 'butt';
-    for (let level = 0; level < OPACITY_LEVELS; level++) {
-      ctx.strokeStyle = `rgba(${GLYPH_RGB}, ${(level + 1) / OPACITY_LEVELS})`; // level 0 holds values from MIN_DRAWN_VALUE
-      ctx.stroke(paths[level]);
-    }
+    ctx.imageSmoothingEnabled = false;
+    ctx.drawImage(c, 0, 0, width * cellPx, height * cellPx);
   }
 
-  /** Unit vectors along each bin's edge direction (gradient angle + π/2), cached per set of angles. */
-  #edgeDirections(binAnglesRad) {
-    const cached = this.edgeDirectionsFor;
-    if (cached.length !== binAnglesRad.length || cached.some((angle, b) => angle !== binAnglesRad[b])) {
-      this.edgeDirections = new Float64Array(2 * binAnglesRad.length);
-      for (let b = 0; b < binAnglesRad.length; b++) {
-        const edge = binAnglesRad[b] + Math.PI / 2;
-        this.edgeDirections[2 * b] = Math.cos(edge);
-        this.edgeDirections[2 * b + 1] = Math.sin(edge);
-      }
-      this.edgeDirectionsFor = Array.from(binAnglesRad);
+  #drawPose(pose, color, selected) {
+    const ctx = this.overlayCtx;
+    const [x1, y1, x2, y2] = pose.box;
+    const k = pose.keypoints;
+    ctx.save();
+    ctx.strokeStyle = color;
+    ctx.fillStyle = color;
+    ctx.lineWidth = selected ? 3 : 2;
+    ctx.strokeRect(x1, y1, x2 - x1, y2 - y1);
+    // The skeleton.
+    ctx.lineWidth = selected ? 3 : 2;
+    ctx.lineCap = 'round';
+    for (const [a, b] of this.edges) {
+      const s = Math.min(k[a].score, k[b].score);
+      if (!(s >= MIN_JOINT_SCORE)) continue;
+      ctx.globalAlpha = 0.35 + 0.65 * Math.min(1, s / pose.score);
+      ctx.beginPath();
+      ctx.moveTo(k[a].x, k[a].y);
+      ctx.lineTo(k[b].x, k[b].y);
+      ctx.stroke();
     }
-    return this.edgeDirections;
+    ctx.globalAlpha = 1;
+    for (const j of k) {
+      if (!(j.score >= MIN_JOINT_SCORE)) continue;
+      ctx.beginPath();
+      ctx.arc(j.x, j.y, selected ? 3 : 2.5, 0, 2 * Math.PI);
+      ctx.fill();
+    }
+    // The viewpoint arrow on the ground at the feet: facing = (-sin θ, cos θ) in (image x, towards the camera).
+    const h = y2 - y1;
+    const [cx, cy, rx, ry] = [(x1 + x2) / 2, y2, 0.3 * h, 0.08 * h];
+    ctx.lineWidth = 2;
+    ctx.beginPath();
+    ctx.ellipse(cx, cy, rx, ry, 0, 0, 2 * Math.PI);
+    ctx.globalAlpha = 0.6;
+    ctx.stroke();
+    ctx.globalAlpha = 1;
+    const [dx, dy] = [-Math.sin(pose.viewpoint) * rx, Math.cos(pose.viewpoint) * ry];
+    arrow(ctx, cx, cy, cx + dx, cy + dy, Math.max(5, 0.06 * h));
+    // The score above the box.
+    ctx.font = `${selected ? 'bold ' : ''}12px system-ui, sans-serif`;
+    ctx.textBaseline = 'bottom';
+    const label = `${pose.score.toFixed(2)} · θ ${Math.round((pose.viewpoint * 180) / Math.PI)}° · µ ${pose.phase.toFixed(2)}`;
+    ctx.fillText(label, x1, Math.max(12, y1 - 2));
+    ctx.restore();
   }
+
+  #drawHover(poses) {
+    if (!this.hover || poses.length === 0) return;
+    const hit = this.jointAt(this.hover.x, this.hover.y);
+    if (!hit) return;
+    const ctx = this.overlayCtx;
+    const { keypoint } = hit;
+    const text = `${keypoint.name} (${keypoint.score.toFixed(2)})`;
+    ctx.save();
+    ctx.font = '12px system-ui, sans-serif';
+    const w = ctx.measureText(text).width + 8;
+    const x = Math.min(keypoint.x + 8, this.overlayCanvas.width - w);
+    const y = Math.max(keypoint.y - 22, 0);
+    ctx.fillStyle = 'rgba(0, 0, 0, 0.75)';
+    ctx.fillRect(x, y, w, 18);
+    ctx.fillStyle = 'white';
+    ctx.textBaseline = 'middle';
+    ctx.fillText(text, x + 4, y + 9);
+    ctx.beginPath();
+    ctx.arc(keypoint.x, keypoint.y, 5, 0, 2 * Math.PI);
+    ctx.strokeStyle = 'white';
+    ctx.lineWidth = 2;
+    ctx.stroke();
+    ctx.restore();
+  }
+}
+
+/** A line from (x0, y0) to (x1, y1) with a head of `size` px. */
+function arrow(ctx, x0, y0, x1, y1, size) {
+  const a = Math.atan2(y1 - y0, x1 - x0);
+  ctx.beginPath();
+  ctx.moveTo(x0, y0);
+  ctx.lineTo(x1, y1);
+  ctx.stroke();
+  ctx.beginPath();
+  ctx.moveTo(x1, y1);
+  ctx.lineTo(x1 - size * Math.cos(a - 0.5), y1 - size * Math.sin(a - 0.5));
+  ctx.lineTo(x1 - size * Math.cos(a + 0.5), y1 - size * Math.sin(a + 0.5));
+  ctx.closePath();
+  ctx.fill();
+}
+
+/** A heat colour for v in [0, 1]: dark blue, through red, to yellow. */
+export function heat(v) {
+  const t = Math.max(0, Math.min(1, v));
+  return [Math.round(255 * Math.min(1, 2 * t)), Math.round(255 * Math.max(0, 2 * t - 1)), Math.round(160 * (1 - t))];
 }

@@ -1,14 +1,15 @@
 // stats.js: milliseconds per frame for every stage of the pipeline, and frames per second.
 //
-// Stages, in pipeline order (main = main thread, worker = worker.js, wasm = FrameProcessor.stageMs()):
-//   capture   main    createImageBitmap(video)
-//   upload    worker  drawImage onto the OffscreenCanvas, getImageData, one copy into wasm memory
-//   ...       wasm    whatever stages p.stageMs() reports (e.g. gray, integral, cells, total), as the
-//                     wasm measures them; they are listed as they come, so the demo follows the library
-//   process   worker  performance.now() around p.process() (the wasm's total + the JS/wasm boundary)
-//   readback  worker  copying the glyph array out of wasm memory
-//   render    main    drawing the frame and the glyphs
-//   frame     main    capture start to render end (includes the postMessage hops)
+// Stages, in pipeline order (main = main thread, worker = worker.js, wasm = PoseDetector.stageMs()):
+//   capture     main    createImageBitmap of the source's frame
+//   upload      worker  drawImage onto the OffscreenCanvas and getImageData
+//   gray ...    wasm    whatever stages d.stageMs() reports (gray, pyramid, histograms, cascades,
+//                       peaks), as the wasm measures them; listed as they come, so the demo follows
+//                       the library
+//   detect      worker  performance.now() around d.detect(imageData) (the wasm's stages + the copy
+//                       into wasm memory + building the poses for JS)
+//   render      main    drawing the frame, the overlay and the panels
+//   frame       main    capture start to render end (includes the postMessage hops)
 // The table shows the last value and an exponential moving average; fps counts the frames rendered in
 // the last FPS_WINDOW_MS.
 
@@ -16,13 +17,12 @@
 const JS_STAGE_LABELS = {
   capture: 'capture (main)',
   upload: 'upload (worker)',
-  process: 'process() call (worker)',
-  readback: 'glyph readback (worker)',
+  detect: 'detect() call (worker)',
   render: 'render (main)',
   frame: 'whole frame (main)',
 };
 /** Labels of wasm stages whose key alone would not say enough. */
-const WASM_LABELS = { total: 'wasm total' };
+const WASM_LABELS = { cascades: 'cascades: the scan (wasm)', peaks: 'peaks and poses (wasm)' };
 
 /** Weight of the newest frame in the moving average (about the last 10 frames). */
 const AVERAGE_WEIGHT = 0.1;

@@ -1,91 +1,110 @@
-// worker.js: the module worker that owns the wasm. The main thread never touches wasm memory.
+// worker.js: the module worker that owns the wasm and the PoseDetector. The main thread never
+// touches wasm memory.
 //
 // Messages in (handled strictly in order, one at a time):
-//   {type: 'configure', options}   creates a FrameProcessor with `options` ({cellSizePx, bins,
-//                                  signed}) and frees the previous one; if the options are rejected,
-//                                  the previous processor, if any, keeps running
-//   {type: 'frame', id, bitmap}    processes one ImageBitmap (transferred; it is sent back for display)
+//   {type: 'model', url}            fetches the model (Cache API first, model.js) and keeps its bytes
+//   {type: 'configure', options}    PoseDetector.fromBytes(model, options), freeing the previous one;
+//                                   if the options are rejected, the previous detector keeps running
+//   {type: 'frame', id, bitmap}     detects in one ImageBitmap (transferred; sent back for display)
 // Messages out:
-//   {type: 'ready', version}
-//   {type: 'configured', options, grid}      grid = {cellSizePx, bins, signed}
-//   {type: 'result', id, bitmap, glyphs, grid, binAnglesRad, stageMs}
-//                                  glyphs: a Float32Array copy (its buffer transferred), see renderer.js;
-//                                  grid adds width, height, gridWidth, gridHeight; stageMs is
-//                                  {upload, ...p.stageMs(), process, readback}
-//   {type: 'error', during, message, id?, processorAlive}
-//                                  during: 'init' | 'configure' | 'frame'; processorAlive says whether
-//                                  frames can still be processed
+//   {type: 'ready', version, skeletonEdges, jointNames}
+//   {type: 'model', url, bytes, fromCache}
+//   {type: 'configured', options, classes}          classes = PoseDetector.classes()
+//   {type: 'result', id, bitmap, width, height, poses, saliency, stageMs, wasmMemoryBytes}
+//                                   poses as detect() returns them (classScores Float32Arrays),
+//                                   saliency as saliency() does; stageMs is
+//                                   {upload, ...d.stageMs(), detect}: upload = drawing the bitmap and
+//                                   reading its pixels, detect = the whole detect() call
+//   {type: 'error', during, message, id?, detectorAlive}
+//                                   during: 'init' | 'model' | 'configure' | 'frame'; detectorAlive
+//                                   says whether frames can still be processed
 //
-// Each frame's RGBA bytes are copied exactly once into the buffer the FrameProcessor owns, through a
-// Uint8Array view built for that frame: wasm memory can grow during any call, which detaches views made
-// earlier.
+// Each frame's RGBA bytes are copied once into wasm memory, by detect(imageData).
 
-import init, { FrameProcessor, version } from '../pkg/cascade_pose.js';
+import init, { PoseDetector, version } from '../pkg/cascade_pose.js';
+import { fetchModel, rememberModel } from './model.js';
 
-class HogWorker {
+class PoseWorker {
   constructor() {
     this.wasm = null; // the init() result; .memory is the wasm's WebAssembly.Memory
-    this.processor = null; // the current FrameProcessor
-    this.binAnglesRad = []; // the current processor's bin centre angles
+    this.model = null; // {url, bytes, fromCache, remembered}
+    this.detector = null;
     this.canvas = new OffscreenCanvas(1, 1);
     this.ctx = this.canvas.getContext('2d', { willReadFrequently: true });
   }
 
   async start() {
     this.wasm = await init();
-    post({ type: 'ready', version: version() });
+    post({
+      type: 'ready',
+      version: version(),
+      skeletonEdges: Array.from(PoseDetector.skeletonEdges()),
+      jointNames: PoseDetector.jointNames(),
+    });
   }
 
-  configure({ options }) {
-    let processor;
+  async loadModel({ url }) {
+    try {
+      const { bytes, fromCache, url: href } = await fetchModel(url);
+      this.model = { url: href, bytes, fromCache, remembered: fromCache };
+      this.detector?.free();
+      this.detector = null;
+      post({ type: 'model', url: href, bytes: bytes.length, fromCache });
+    } catch (error) {
+      post({ type: 'error', during: 'model', message: messageOf(error), detectorAlive: this.detector !== null });
+    }
+  }
+
+  async configure({ options }) {
+    let detector;
     try {
       if (this.wasm === null) throw new Error('the wasm module is not loaded');
-      processor = new FrameProcessor(options);
+      if (this.model === null) throw new Error('no model is loaded');
+      detector = PoseDetector.fromBytes(this.model.bytes, options);
     } catch (error) {
-      post({ type: 'error', during: 'configure', message: messageOf(error), processorAlive: this.processor !== null });
+      const m = this.model;
+      // A model that does not parse is named as such, with where it came from.
+      const what = m && this.detector === null && !m.parsed ? `the model ${m.url} could not be loaded: ` : '';
+      post({ type: 'error', during: 'configure', message: `${what}${messageOf(error)}`, detectorAlive: this.detector !== null });
       return;
     }
-    this.processor?.free();
-    this.processor = processor;
-    this.binAnglesRad = Array.from({ length: processor.bins }, (_, i) => processor.binAngleRad(i));
-    post({ type: 'configured', options, grid: this.#grid() });
+    this.detector?.free();
+    this.detector = detector;
+    this.model.parsed = true;
+    if (!this.model.remembered) {
+      this.model.remembered = true;
+      await rememberModel(this.model.url, this.model.bytes).catch(() => {}); // a full cache only costs a refetch
+    }
+    post({ type: 'configured', options, classes: detector.classes() });
   }
 
   frame({ id, bitmap }) {
-    const p = this.processor;
+    const d = this.detector;
     try {
-      if (p === null) throw new Error('no FrameProcessor: the HOG parameters were rejected');
+      if (d === null) throw new Error('no PoseDetector: the model or the parameters were rejected');
       const { width, height } = bitmap;
       const t0 = performance.now();
-      if (p.width !== width || p.height !== height) p.setFrameSize(width, height);
       if (this.canvas.width !== width || this.canvas.height !== height) {
         this.canvas.width = width;
         this.canvas.height = height;
       }
       this.ctx.drawImage(bitmap, 0, 0);
-      const pixels = this.ctx.getImageData(0, 0, width, height).data;
-      new Uint8Array(this.wasm.memory.buffer, p.inputPtr(), p.inputLen()).set(pixels);
+      const imageData = this.ctx.getImageData(0, 0, width, height);
       const t1 = performance.now();
-      p.process();
+      const poses = d.detect(imageData);
       const t2 = performance.now();
-      const glyphs = new Float32Array(this.wasm.memory.buffer, p.glyphsPtr(), p.glyphsLen()).slice();
-      const t3 = performance.now();
-      // Pipeline order, as stats.js lists them: upload, the wasm's own stages, then the JS side.
-      const stageMs = { upload: t1 - t0, ...p.stageMs(), process: t2 - t1, readback: t3 - t2 };
-      const grid = { ...this.#grid(), width, height, gridWidth: p.gridWidth, gridHeight: p.gridHeight };
+      const saliency = d.saliency();
+      // Pipeline order, as stats.js lists them: upload, the wasm's own stages, then the whole call.
+      const stageMs = { upload: t1 - t0, ...d.stageMs(), detect: t2 - t1 };
+      const transfer = [bitmap, saliency.values.buffer, ...poses.map((p) => p.classScores.buffer)];
       post(
-        { type: 'result', id, bitmap, glyphs, grid, binAnglesRad: this.binAnglesRad, stageMs },
-        [bitmap, glyphs.buffer],
+        { type: 'result', id, bitmap, width, height, poses, saliency, stageMs, wasmMemoryBytes: this.wasm.memory.buffer.byteLength },
+        transfer,
       );
     } catch (error) {
       bitmap.close();
-      post({ type: 'error', during: 'frame', id, message: messageOf(error), processorAlive: this.processor !== null });
+      post({ type: 'error', during: 'frame', id, message: messageOf(error), detectorAlive: this.detector !== null });
     }
-  }
-
-  #grid() {
-    const p = this.processor;
-    return { cellSizePx: p.cellSizePx, bins: p.bins, signed: p.signed };
   }
 }
 
@@ -98,17 +117,18 @@ function messageOf(error) {
   return error instanceof Error ? error.message || error.name : String(error);
 }
 
-const worker = new HogWorker();
+const worker = new PoseWorker();
 // Every message waits for init() and for the message before it, so a frame never overtakes the
 // 'configure' sent before it. If init() fails, that is reported once and every later message gets
-// an error reply (the main thread does not send frames before 'ready', but a reply is never skipped).
+// an error reply.
 let queue = worker.start().catch((error) => {
-  post({ type: 'error', during: 'init', message: `could not start the wasm module: ${messageOf(error)}`, processorAlive: false });
+  post({ type: 'error', during: 'init', message: `could not start the wasm module: ${messageOf(error)}`, detectorAlive: false });
 });
 self.onmessage = ({ data }) => {
   queue = queue.then(() => {
-    if (data.type === 'configure') worker.configure(data);
-    else if (data.type === 'frame') worker.frame(data);
-    else post({ type: 'error', during: 'frame', message: `worker: unknown message type ${data.type}`, processorAlive: worker.processor !== null });
+    if (data.type === 'model') return worker.loadModel(data);
+    if (data.type === 'configure') return worker.configure(data);
+    if (data.type === 'frame') return worker.frame(data);
+    post({ type: 'error', during: 'frame', message: `worker: unknown message type ${data.type}`, detectorAlive: worker.detector !== null });
   });
 };

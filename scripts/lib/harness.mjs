@@ -104,12 +104,12 @@ export async function serveRepo(root = REPO_ROOT) {
 
 /**
  * Launches headless Chromium. With `fakeVideo` (a .mjpeg or .y4m file) getUserMedia is granted without
- * a prompt and delivers that clip's frames in a loop.
- * @param {{fakeVideo?: string}} [options]
+ * a prompt and delivers that clip's frames in a loop; `args` are more Chromium flags.
+ * @param {{fakeVideo?: string, args?: string[]}} [options]
  */
-export async function launchChromium({ fakeVideo } = {}) {
+export async function launchChromium({ fakeVideo, args: extra = [] } = {}) {
   const { chromium } = await import('playwright-core');
-  const args = [...CHROMIUM_ARGS];
+  const args = [...CHROMIUM_ARGS, ...extra];
   if (fakeVideo) {
     args.push(
       '--use-fake-ui-for-media-stream',

@@ -3,24 +3,33 @@
 //   node --test tests/e2e/          (or bash scripts/e2e.sh; needs pkg/ from bash scripts/build-wasm.sh)
 //
 // The page is served from the repo root by an in-process server and driven with playwright-core;
-// Chromium's fake camera plays target/e2e/webcam.mjpeg (made by scripts/make-clip.sh when missing).
-// Test images are generated here (png.mjs); no data files are committed. The page's test hook is
-// window.__cascadePose (see www/main.js).
+// Chromium's fake camera plays target/e2e/webcam.mjpeg (made by scripts/make-clip.sh when missing:
+// the vtest clip of people walking when ../shared is present). The people the detector must find
+// come from the committed golden frame, tests/golden/people.pgm (two rendered walkers, their boxes
+// in people.truth.json), turned into a PNG here; other test images are generated (png.mjs). The
+// page's test hook is window.__cascadePose (see www/main.js).
 
 import assert from 'node:assert/strict';
 import { execFileSync } from 'node:child_process';
-import { existsSync, readFileSync } from 'node:fs';
+import { existsSync, mkdirSync, readFileSync, writeFileSync } from 'node:fs';
 import path from 'node:path';
 import { after, before, describe, test } from 'node:test';
 import { launchChromium, REPO_ROOT, serveRepo } from '../../scripts/lib/harness.mjs';
-import { encodePng, grayImage } from './png.mjs';
+import { cropRgba, encodePng, grayImage, pgmToRgba } from './png.mjs';
 
 const CLIP = path.join(REPO_ROOT, 'target', 'e2e', 'webcam.mjpeg');
 /** The size scripts/make-clip.sh scales the clip to. */
 const CLIP_SIZE = { width: 640, height: 480 };
+/** Whether the clips have people in them (make-clip.sh and make-sample.sh use vtest when present). */
+const CLIPS_HAVE_PEOPLE = existsSync(path.join(path.dirname(REPO_ROOT), 'shared', 'data', 'video', 'vtest.webm'));
+const MODEL = path.join(REPO_ROOT, 'models', 'cascades-v2.bin');
 /** How long to wait for the page to get somewhere (first frames, an error); generous for 2-core CI. */
 const WAIT_MS = 30_000;
 const TEST_TIMEOUT_MS = 90_000;
+
+const golden = pgmToRgba(readFileSync(path.join(REPO_ROOT, 'tests', 'golden', 'people.pgm')));
+const GOLDEN_PNG = encodePng(golden.width, golden.height, golden.rgba);
+const TRUTH = JSON.parse(readFileSync(path.join(REPO_ROOT, 'tests', 'golden', 'people.truth.json'), 'utf8')).images[0].people;
 
 let server;
 let browser;
@@ -29,9 +38,14 @@ before(async () => {
   if (!existsSync(path.join(REPO_ROOT, 'pkg', 'cascade_pose.js'))) {
     throw new Error('pkg/cascade_pose.js is missing: run bash scripts/build-wasm.sh first');
   }
+  if (!existsSync(path.join(REPO_ROOT, 'pkg', 'models', 'cascades-v2.bin'))) {
+    throw new Error('pkg/models/cascades-v2.bin is missing: run bash scripts/build-wasm.sh first');
+  }
   if (!existsSync(CLIP)) execFileSync('bash', [path.join(REPO_ROOT, 'scripts', 'make-clip.sh'), CLIP], { stdio: ['ignore', 'ignore', 'inherit'] });
+  execFileSync('bash', [path.join(REPO_ROOT, 'scripts', 'make-sample.sh')], { stdio: ['ignore', 'ignore', 'inherit'] });
   server = await serveRepo();
-  browser = await launchChromium({ fakeVideo: CLIP });
+  // --expose-gc and precise memory figures for the memory test only; they change nothing else.
+  browser = await launchChromium({ fakeVideo: CLIP, args: ['--js-flags=--expose-gc', '--enable-precise-memory-info'] });
 });
 
 after(async () => {
@@ -39,10 +53,11 @@ after(async () => {
   await server?.close();
 });
 
-/** Opens the demo in a fresh browser context, recording console errors and uncaught page errors. */
-async function openDemo(query = '') {
-  const context = await browser.newContext();
-  const page = await context.newPage();
+/** Opens the demo in a fresh browser context (or `context`), recording console and page errors. */
+async function openDemo(query = '', context = null) {
+  const ownContext = context === null;
+  const ctx = context ?? (await browser.newContext({ viewport: { width: 1200, height: 900 } }));
+  const page = await ctx.newPage();
   const consoleErrors = [];
   const pageErrors = [];
   page.on('console', (message) => {
@@ -50,7 +65,7 @@ async function openDemo(query = '') {
   });
   page.on('pageerror', (error) => pageErrors.push(error.message));
   await page.goto(`${server.origin}/www/${query}`);
-  return { page, consoleErrors, pageErrors, close: () => context.close() };
+  return { page, consoleErrors, pageErrors, close: () => (ownContext ? ctx.close() : page.close()) };
 }
 
 /** The `version` of Cargo.toml's [package] (what version() returns). */
@@ -71,59 +86,65 @@ async function waitForError(page) {
   return page.textContent('#error');
 }
 
-/** The overlay canvas's alpha channel: {width, height, alpha: number[]} (row-major). */
-function overlayAlpha(page) {
+/**
+ * The last poses and the overlay canvas's alpha channel, read in one task of the page so that both
+ * belong to the same frame: {poses, width, height, alpha: number[]} (row-major).
+ */
+function overlayWithPoses(page) {
   return page.evaluate(() => {
     const canvas = document.querySelector('#overlay');
     const rgba = canvas.getContext('2d').getImageData(0, 0, canvas.width, canvas.height).data;
     const alpha = new Array(canvas.width * canvas.height);
     for (let i = 0; i < alpha.length; i++) alpha[i] = rgba[4 * i + 3];
-    return { width: canvas.width, height: canvas.height, alpha };
+    return { poses: window.__cascadePose.lastPoses, width: canvas.width, height: canvas.height, alpha };
   });
 }
 
-/**
- * The next `count` processed frames' {framesProcessed, lastDigest}. Sampled inside the page each time
- * a frame lands, so no frame is missed between polls.
- */
-function sampleDigests(page, count) {
-  return page.evaluate(async (n) => {
-    const seen = [];
-    let last = window.__cascadePose.framesProcessed;
-    while (seen.length < n) {
-      await new Promise((resolve) => setTimeout(resolve, 2));
-      const { framesProcessed, lastDigest } = window.__cascadePose;
-      if (framesProcessed !== last) {
-        last = framesProcessed;
-        seen.push({ framesProcessed, lastDigest });
-      }
-    }
-    return seen;
-  }, count);
+/** Drawn (non-transparent) overlay pixels in the rectangle [x1, x2) x [y1, y2), clamped to the canvas. */
+function drawnIn({ width, height, alpha }, x1, y1, x2, y2) {
+  let n = 0;
+  for (let y = Math.max(0, Math.floor(y1)); y < Math.min(height, Math.ceil(y2)); y++) {
+    for (let x = Math.max(0, Math.floor(x1)); x < Math.min(width, Math.ceil(x2)); x++) if (alpha[y * width + x] > 0) n++;
+  }
+  return n;
 }
 
-function assertSuccessiveDigestsDiffer(samples) {
-  for (const { lastDigest } of samples) {
-    assert.ok(Number.isInteger(lastDigest) && lastDigest >= 0 && lastDigest < 2 ** 32, `digest ${lastDigest} is not a u32`);
+/** The drawing of every pose: pixels on each box's top edge, and none far from all boxes. */
+function assertPosesDrawn(overlay) {
+  assert.ok(overlay.poses.length > 0, 'no poses');
+  for (const { box } of overlay.poses) {
+    const [x1, y1, x2] = box;
+    const edge = drawnIn(overlay, x1 + 2, y1 - 1, x2 - 2, y1 + 2);
+    assert.ok(edge >= 0.5 * (x2 - x1), `the box ${box.map(Math.round)} has ${edge} drawn pixels on its top edge`);
   }
-  // The page may grab the same camera frame twice when it processes a frame faster than the
-  // camera delivers the next (seen once in a loaded CI-like run); the clip moving means most
-  // successive frames differ, and never two repeats in a row.
-  let repeats = 0;
-  for (let i = 1; i < samples.length; i++) {
-    const [a, b] = [samples[i - 1], samples[i]];
-    if (b.lastDigest === a.lastDigest) {
-      repeats++;
-      const c = samples[i + 1];
-      assert.ok(!c || c.lastDigest !== b.lastDigest, `frames ${a.framesProcessed} to ${c && c.framesProcessed} have the same digest`);
-    }
-  }
-  assert.ok(2 * repeats < samples.length - 1, `${repeats} of ${samples.length - 1} successive frames repeat the previous digest`);
+  // Outside every box grown by a margin (the viewpoint ellipse below, the score label above and to
+  // the right, LABEL_PX wide at most), nothing is drawn.
+  const [margin, LABEL_PX] = [40, 180];
+  const far = overlay.alpha.filter((a, i) => {
+    const [x, y] = [i % overlay.width, Math.floor(i / overlay.width)];
+    return a > 0 && overlay.poses.every(({ box: [x1, y1, x2, y2] }) => x < x1 - margin || x > Math.max(x2, x1 + LABEL_PX) + margin || y < y1 - margin || y > y2 + margin);
+  }).length;
+  assert.equal(far, 0, `${far} overlay pixels drawn far from every person`);
+}
+
+function iou(a, b) {
+  const w = Math.max(0, Math.min(a[2], b[2]) - Math.max(a[0], b[0]));
+  const h = Math.max(0, Math.min(a[3], b[3]) - Math.max(a[1], b[1]));
+  const inter = w * h;
+  return inter / ((a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter);
 }
 
 /** Sets a generated file on one of the page's file inputs. */
 async function chooseFile(page, selector, name, mimeType, buffer) {
   await page.setInputFiles(selector, { name, mimeType, buffer });
+}
+
+/** Opens the demo on the golden frame (through the image file input) and waits for its first result. */
+async function openGolden(query = '') {
+  const demo = await openDemo(query);
+  await chooseFile(demo.page, '#source-image', 'people.png', 'image/png', GOLDEN_PNG);
+  await waitForFrames(demo.page, 1);
+  return demo;
 }
 
 /**
@@ -136,6 +157,30 @@ async function setParam(page, selector, value) {
   await field.blur();
 }
 
+/** Clicks frame pixel (x, y) of the overlay (the canvas is scaled by CSS). */
+async function clickFrame(page, x, y, action = 'click') {
+  const box = await page.locator('#overlay').boundingBox();
+  const { width, height } = await page.evaluate(() => window.__cascadePose.lastFrameSize);
+  const [px, py] = [box.x + (x * box.width) / width, box.y + (y * box.height) / height];
+  if (action === 'click') await page.mouse.click(px, py);
+  else await page.mouse.move(px, py);
+}
+
+/** Distinct colours and non-background pixels of a canvas. */
+function canvasColours(page, selector) {
+  return page.evaluate((sel) => {
+    const c = document.querySelector(sel);
+    const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+    const colours = new Set();
+    let painted = 0;
+    for (let i = 0; i < d.length; i += 4) {
+      colours.add((d[i] << 16) | (d[i + 1] << 8) | d[i + 2]);
+      if (d[i] !== 0x22 || d[i + 1] !== 0x22 || d[i + 2] !== 0x22) painted++;
+    }
+    return { colours: colours.size, painted };
+  }, selector);
+}
+
 describe('the demo with the fake webcam (?source=webcam)', () => {
   let demo;
 
@@ -146,10 +191,10 @@ describe('the demo with the fake webcam (?source=webcam)', () => {
 
   after(async () => demo?.close());
 
-  test('loads with no console errors and no page errors, and keeps processing frames', { timeout: TEST_TIMEOUT_MS }, async () => {
+  test('loads with no console or page errors, loads the model and keeps processing frames', { timeout: TEST_TIMEOUT_MS }, async () => {
     const { page } = demo;
     const first = (await hook(page)).framesProcessed;
-    await waitForFrames(page, first + 5);
+    await waitForFrames(page, first + 3);
     const state = await hook(page);
     assert.deepEqual(demo.consoleErrors, []);
     assert.deepEqual(demo.pageErrors, []);
@@ -157,44 +202,180 @@ describe('the demo with the fake webcam (?source=webcam)', () => {
     assert.equal(await page.isHidden('#error'), true);
     assert.equal(state.version, crateVersion(), 'version() is the crate version');
     assert.equal(await page.textContent('#version'), `v${state.version}`);
-    assert.equal(state.lastGrid.width, CLIP_SIZE.width);
-    assert.equal(state.lastGrid.height, CLIP_SIZE.height);
-    assert.equal(state.lastGrid.cellSizePx, 8);
-    assert.equal(state.lastGrid.bins, 9);
+    assert.match(state.model.url, /\/pkg\/models\/cascades-v2\.bin$/);
+    assert.equal(state.model.bytes, readFileSync(MODEL).length);
+    assert.equal(state.classes, 64);
+    assert.match(await page.textContent('#model-status'), /cascades-v2\.bin/);
+    assert.deepEqual(state.lastFrameSize, CLIP_SIZE);
+    assert.ok(state.wasmMemoryBytes > 0);
   });
 
-  test('successive frames give different glyph digests (the clip moves)', { timeout: TEST_TIMEOUT_MS }, async () => {
-    assertSuccessiveDigestsDiffer(await sampleDigests(demo.page, 8));
-  });
-
-  test('stats show numbers for every stage and the frame rate', { timeout: TEST_TIMEOUT_MS }, async () => {
+  test('people in the clip are found and drawn on the overlay', { timeout: TEST_TIMEOUT_MS, skip: !CLIPS_HAVE_PEOPLE && 'the fake webcam clip has no people (../shared is absent)' }, async () => {
     const { page } = demo;
-    const { lastStageMs } = await hook(page);
-    // The demo's own stages, and the wasm's total (its other stage names are the library's business).
-    for (const stage of ['capture', 'upload', 'total', 'process', 'readback', 'render', 'frame']) {
-      assert.ok(stage in lastStageMs, `lastStageMs has no ${stage}: ${JSON.stringify(lastStageMs)}`);
-    }
-    for (const [stage, ms] of Object.entries(lastStageMs)) assert.ok(Number.isFinite(ms) && ms >= 0, `lastStageMs.${stage} = ${ms}`);
-    assert.ok(lastStageMs.frame >= lastStageMs.process, 'a whole frame takes at least its process() call');
-    const total = await page.textContent('#stats tr[data-stage="total"] .mean');
-    assert.match(total, /^\d+\.\d\d$/);
-    const fps = Number(await page.textContent('#fps'));
-    assert.ok(fps > 0, `fps = ${fps}`);
+    await page.waitForFunction(() => window.__cascadePose.lastPoses.length > 0, null, { timeout: WAIT_MS });
+    const overlay = await overlayWithPoses(page);
+    assert.equal(overlay.width, CLIP_SIZE.width);
+    assertPosesDrawn(overlay);
   });
 
-  test('the overlay canvas has glyph pixels', { timeout: TEST_TIMEOUT_MS }, async () => {
-    const { width, height, alpha } = await overlayAlpha(demo.page);
-    assert.equal(width, CLIP_SIZE.width);
-    assert.equal(height, CLIP_SIZE.height);
-    const drawn = alpha.filter((a) => a > 0).length;
-    // A real scene has edges in many cells, but glyphs are thin lines: well above zero, well below all.
-    assert.ok(drawn > 0.002 * width * height, `only ${drawn} glyph pixels`);
-    assert.ok(drawn < 0.9 * width * height, `${drawn} glyph pixels: the overlay is flooded`);
+  test('stats show numbers for every stage and the frame rate, and they update', { timeout: TEST_TIMEOUT_MS }, async () => {
+    const { page } = demo;
+    const before = await hook(page);
+    for (const stage of ['capture', 'upload', 'gray', 'pyramid', 'histograms', 'cascades', 'peaks', 'detect', 'render', 'frame']) {
+      assert.ok(stage in before.lastStageMs, `lastStageMs has no ${stage}: ${JSON.stringify(before.lastStageMs)}`);
+      assert.match(await page.textContent(`#stats tr[data-stage="${stage}"] .mean`), /^\d+\.\d\d$/);
+    }
+    for (const [stage, ms] of Object.entries(before.lastStageMs)) assert.ok(Number.isFinite(ms) && ms >= 0, `lastStageMs.${stage} = ${ms}`);
+    assert.ok(before.lastStageMs.frame >= before.lastStageMs.detect, 'a whole frame takes at least its detect() call');
+    assert.ok(Number(await page.textContent('#fps')) > 0);
+    await waitForFrames(page, before.framesProcessed + 2);
+    const later = await hook(page);
+    assert.notDeepEqual(later.lastStageMs, before.lastStageMs, 'the stage times did not change');
   });
 });
 
-describe('the video file source', () => {
-  test('a chosen video file plays and each of its frames is processed', { timeout: TEST_TIMEOUT_MS }, async () => {
+describe('the golden frame through the image file input (two rendered walkers)', () => {
+  test('both walkers are found where they are and drawn, and nothing is drawn elsewhere', { timeout: TEST_TIMEOUT_MS }, async () => {
+    const { page, pageErrors, consoleErrors, close } = await openGolden();
+    try {
+      const overlay = await overlayWithPoses(page);
+      assert.deepEqual([overlay.width, overlay.height], [golden.width, golden.height]);
+      assert.equal(overlay.poses.length, 2, JSON.stringify(overlay.poses));
+      for (const person of TRUTH) {
+        const best = Math.max(...overlay.poses.map((p) => iou(p.box, person.box)));
+        assert.ok(best >= 0.5, `the walker at ${person.box} is not found: ${JSON.stringify(overlay.poses)}`);
+      }
+      assertPosesDrawn(overlay);
+      assert.equal(await page.textContent('#people'), '2');
+      assert.equal(await page.textContent('#source-label'), 'people.png');
+      assert.deepEqual((await hook(page)).errors, []);
+      assert.deepEqual(pageErrors, []);
+      assert.deepEqual(consoleErrors, []);
+    } finally {
+      await close();
+    }
+  });
+
+  test('clicking a person fills the class heat map and the 3D view; hovering a joint names it', { timeout: TEST_TIMEOUT_MS }, async () => {
+    const { page, close } = await openGolden();
+    try {
+      const empty = await canvasColours(page, '#classes');
+      assert.equal(empty.painted, 0, 'the heat map is empty before a selection');
+      const [pose] = (await hook(page)).lastPoses;
+      const [x1, y1, x2, y2] = pose.box;
+      await clickFrame(page, (x1 + x2) / 2, (y1 + y2) / 2);
+      await page.waitForFunction(() => window.__cascadePose.selected !== null, null, { timeout: WAIT_MS });
+      const { selected } = await hook(page);
+      assert.equal(selected.index, 0);
+      assert.equal(selected.class, pose.class);
+      assert.ok(Math.abs(selected.scoresSum - 1) < 1e-4, `class scores sum to ${selected.scoresSum}`);
+      const map = await canvasColours(page, '#classes');
+      assert.ok(map.painted > 0.5 * 330 * 200, `only ${map.painted} heat map pixels painted`);
+      assert.ok(map.colours >= 8, `the heat map has ${map.colours} colours`);
+      assert.match(await page.textContent('#classes-caption'), /8 views .* 8 phases .* class \d+ has \d+ % of the votes/);
+      const view = await canvasColours(page, '#pose3d');
+      assert.ok(view.painted > 200, `the 3D view has ${view.painted} painted pixels`);
+      // Dragging turns the 3D view.
+      const before = await page.evaluate(() => document.querySelector('#pose3d').toDataURL());
+      const c = await page.locator('#pose3d').boundingBox();
+      await page.mouse.move(c.x + c.width / 2, c.y + c.height / 2);
+      await page.mouse.down();
+      await page.mouse.move(c.x + c.width / 2 + 80, c.y + c.height / 2, { steps: 4 });
+      await page.mouse.up();
+      assert.notEqual(await page.evaluate(() => document.querySelector('#pose3d').toDataURL()), before);
+      // Hovering a joint names it.
+      const [headX, headY] = [pose.keypoints[0].x, pose.keypoints[0].y];
+      await clickFrame(page, headX, headY, 'move');
+      await page.waitForFunction(() => window.__cascadePose.hovered !== null, null, { timeout: WAIT_MS });
+      assert.equal((await hook(page)).hovered, 'head');
+      // Clicking where nobody is clears the selection.
+      await clickFrame(page, 5, 5);
+      await page.waitForFunction(() => window.__cascadePose.selected === null, null, { timeout: WAIT_MS });
+      assert.equal((await canvasColours(page, '#classes')).painted, 0);
+    } finally {
+      await close();
+    }
+  });
+
+  test('the saliency overlay is off by default and shows when toggled', { timeout: TEST_TIMEOUT_MS }, async () => {
+    const { page, close } = await openGolden();
+    try {
+      const count = async () => (await overlayWithPoses(page)).alpha.filter((a) => a > 0).length;
+      const plain = await count();
+      await page.check('#show-saliency');
+      const withMap = await count();
+      // At least two 8x8 cells: the walkers' windows.
+      assert.ok(withMap >= plain + 2 * 64, `the saliency map added ${withMap - plain} pixels`);
+      const { lastSaliency } = await hook(page);
+      assert.deepEqual([lastSaliency.width, lastSaliency.height, lastSaliency.cellPx], [40, 30, 8]);
+      assert.ok(lastSaliency.max >= 0.2 && lastSaliency.max <= 1);
+      await page.uncheck('#show-saliency');
+      assert.equal(await count(), plain);
+    } finally {
+      await close();
+    }
+  });
+
+  test('changing the parameters re-creates the detector and detects the image again', { timeout: TEST_TIMEOUT_MS }, async () => {
+    const { page, close } = await openGolden();
+    try {
+      const before = await hook(page);
+      assert.equal(before.lastPoses.length, 2);
+      // The weaker walker scores below 0.6 (tests/golden): a higher threshold drops them.
+      const weaker = Math.min(...before.lastPoses.map((p) => p.score));
+      assert.ok(weaker < 0.6, `the weaker walker scores ${weaker}`);
+      await setParam(page, '#min-score', 0.6);
+      await page.waitForFunction(() => window.__cascadePose.running?.minScore === 0.6 && window.__cascadePose.lastPoses.length < 2, null, { timeout: WAIT_MS });
+      assert.ok((await hook(page)).lastPoses.every((p) => p.score >= 0.6));
+      // The stride is the saliency map's cell.
+      await setParam(page, '#stride', 16);
+      await page.waitForFunction(() => window.__cascadePose.lastSaliency?.cellPx === 16, null, { timeout: WAIT_MS });
+      await setParam(page, '#min-score', 0.2);
+      await setParam(page, '#stride', 8);
+      await setParam(page, '#cascades', 50);
+      await setParam(page, '#filter-cascades', 5);
+      await setParam(page, '#min-height', 100);
+      await page.waitForFunction(() => window.__cascadePose.running?.minHeightPx === 100, null, { timeout: WAIT_MS });
+      const after = await hook(page);
+      assert.deepEqual(after.running, { minHeightPx: 100, stridePx: 8, cascades: 50, filterCascades: 5, minScore: 0.2, seed: 1 });
+      // A new frame per change, unless changes come faster than frames (the last one wins).
+      assert.ok(after.framesProcessed >= before.framesProcessed + 3, `${after.framesProcessed - before.framesProcessed} new frames`);
+      assert.match(await page.textContent('#running'), /minHeightPx 100, stridePx 8, cascades 50, filterCascades 5/);
+      assert.deepEqual(after.errors, []);
+    } finally {
+      await close();
+    }
+  });
+
+  test('memory stays flat over 2,000 frames', { timeout: 240_000 }, async () => {
+    // A 184x176 crop around the right walker: one pyramid level, 36 windows, a few ms a frame.
+    const crop = cropRgba(golden, 136, 64, 184, 176);
+    const { page, close } = await openDemo('?repeat=1');
+    try {
+      await chooseFile(page, '#source-image', 'walker.png', 'image/png', encodePng(crop.width, crop.height, crop.rgba));
+      const measure = async (frames) => {
+        await page.waitForFunction((n) => window.__cascadePose.framesProcessed >= n, frames, { timeout: 200_000, polling: 250 });
+        return page.evaluate(() => {
+          window.gc?.();
+          return { frames: window.__cascadePose.framesProcessed, wasm: window.__cascadePose.wasmMemoryBytes, heap: performance.memory?.usedJSHeapSize, people: window.__cascadePose.lastPoses.length };
+        });
+      };
+      const warm = await measure(100);
+      const end = await measure(warm.frames + 2000);
+      assert.equal(end.wasm, warm.wasm, `wasm memory grew from ${warm.wasm} to ${end.wasm} bytes`);
+      if (warm.heap !== undefined) {
+        assert.ok(end.heap - warm.heap < 4 * 2 ** 20, `the page's JS heap grew by ${((end.heap - warm.heap) / 2 ** 20).toFixed(1)} MB`);
+      }
+      assert.equal(end.people, warm.people, 'the same image gives the same people');
+      assert.deepEqual((await hook(page)).errors, []);
+    } finally {
+      await close();
+    }
+  });
+});
+
+describe('the other sources', () => {
+  test('a chosen video file plays and its frames are processed', { timeout: TEST_TIMEOUT_MS }, async () => {
     // A small WebM made from the webcam clip (ffmpeg reads raw MJPEG at 25 fps).
     const video = path.join(REPO_ROOT, 'target', 'e2e', 'clip-320x240.webm');
     if (!existsSync(video)) {
@@ -204,11 +385,16 @@ describe('the video file source', () => {
     const { page, consoleErrors, pageErrors, close } = await openDemo();
     try {
       await chooseFile(page, '#source-video', 'clip.webm', 'video/webm', readFileSync(video));
-      await waitForFrames(page, 2);
-      assertSuccessiveDigestsDiffer(await sampleDigests(page, 5));
+      await waitForFrames(page, 3);
+      const digests = new Set();
+      for (let i = 0; i < 3; i++) {
+        const { framesProcessed } = await hook(page);
+        await waitForFrames(page, framesProcessed + 1);
+        digests.add((await hook(page)).lastDigest);
+      }
       const state = await hook(page);
-      assert.equal(state.lastGrid.width, 320);
-      assert.equal(state.lastGrid.height, 240);
+      assert.deepEqual(state.lastFrameSize, { width: 320, height: 240 });
+      assert.ok(digests.size >= 2, 'the saliency maps of successive frames are all the same: is the video playing?');
       assert.equal(await page.textContent('#source-label'), 'clip.webm');
       assert.deepEqual(state.errors, []);
       assert.deepEqual(consoleErrors, []);
@@ -217,121 +403,93 @@ describe('the video file source', () => {
       await close();
     }
   });
-});
 
-describe('the image file source', () => {
-  // 160x120: dark left half, light right half. One vertical edge at x = 80, so the only gradients are
-  // horizontal and the glyphs (drawn along the EDGE direction) must be vertical segments near x = 80.
-  const WIDTH = 160;
-  const HEIGHT = 120;
-  const EDGE_X = 80;
-  const edgePng = encodePng(WIDTH, HEIGHT, grayImage(WIDTH, HEIGHT, (x) => (x < EDGE_X ? 30 : 220)));
-
-  test('a vertical edge is drawn as vertical glyphs along the edge and nothing elsewhere', { timeout: TEST_TIMEOUT_MS }, async () => {
+  test('the sample clip button plays the bundled clip', { timeout: TEST_TIMEOUT_MS }, async () => {
     const { page, pageErrors, close } = await openDemo();
     try {
-      await chooseFile(page, '#source-image', 'edge.png', 'image/png', edgePng);
-      await waitForFrames(page, 1);
-      const state = await hook(page);
-      assert.deepEqual(state.errors, []);
-      assert.equal(state.lastGrid.width, WIDTH);
-      assert.equal(state.lastGrid.height, HEIGHT);
-      const cell = state.lastGrid.cellSizePx;
-
-      const { width, height, alpha } = await overlayAlpha(page);
-      assert.equal(width, WIDTH);
-      assert.equal(height, HEIGHT);
-      const rowsWithGlyphs = new Set();
-      const columnsWithGlyphs = new Set();
-      for (let y = 0; y < height; y++) {
-        for (let x = 0; x < width; x++) {
-          if (alpha[y * width + x] === 0) continue;
-          // The cells either side of the edge, and their neighbours (for soft spatial binning).
-          assert.ok(Math.abs(x + 0.5 - EDGE_X) <= 2 * cell, `glyph pixel at (${x}, ${y}), far from the edge at x = ${EDGE_X}`);
-          rowsWithGlyphs.add(y);
-          columnsWithGlyphs.add(x);
-        }
-      }
-      // Vertical segments of full cell length stack into lines covering every row; horizontal ones
-      // (the gradient direction, the classic mistake) would cover only a row or two per cell.
-      assert.ok(rowsWithGlyphs.size >= 0.9 * height, `glyphs cover ${rowsWithGlyphs.size} of ${height} rows`);
-      assert.ok(columnsWithGlyphs.size <= 2 * cell, `glyphs spread over ${columnsWithGlyphs.size} columns`);
+      await page.click('#source-sample');
+      await waitForFrames(page, 2);
+      assert.equal(await page.textContent('#source-label'), 'sample clip');
+      const { lastFrameSize, errors } = await hook(page);
+      if (CLIPS_HAVE_PEOPLE) assert.deepEqual(lastFrameSize, { width: 768, height: 576 }, 'vtest.webm is 768x576');
+      assert.deepEqual(errors, []);
       assert.deepEqual(pageErrors, []);
     } finally {
       await close();
     }
   });
 
-  test('the same image gives the same digest every time', { timeout: TEST_TIMEOUT_MS }, async () => {
-    const { page, close } = await openDemo();
+  test('the model is cached: a second visit loads it from the Cache API', { timeout: TEST_TIMEOUT_MS }, async () => {
+    const context = await browser.newContext();
     try {
-      await chooseFile(page, '#source-image', 'edge.png', 'image/png', edgePng);
-      await waitForFrames(page, 1);
-      const first = (await hook(page)).lastDigest;
-      await chooseFile(page, '#source-image', 'edge-again.png', 'image/png', edgePng);
-      await waitForFrames(page, 2);
-      assert.equal((await hook(page)).lastDigest, first);
+      const first = await openDemo('', context);
+      await first.page.waitForFunction(() => window.__cascadePose.classes > 0, null, { timeout: WAIT_MS });
+      assert.equal((await hook(first.page)).model.fromCache, false);
+      await first.close();
+      const second = await openDemo('', context);
+      await second.page.waitForFunction(() => window.__cascadePose.classes > 0, null, { timeout: WAIT_MS });
+      assert.equal((await hook(second.page)).model.fromCache, true);
+      assert.match(await second.page.textContent('#model-status'), /cached/);
     } finally {
-      await close();
-    }
-  });
-
-  test('changing the parameters re-creates the processor and processes the image again', { timeout: TEST_TIMEOUT_MS }, async () => {
-    const { page, close } = await openDemo();
-    try {
-      await chooseFile(page, '#source-image', 'edge.png', 'image/png', edgePng);
-      await waitForFrames(page, 1);
-      const before = await hook(page);
-      assert.equal(before.lastGrid.bins, 9);
-      await setParam(page, '#bins', 6);
-      await page.waitForFunction(() => window.__cascadePose.lastGrid.bins === 6, null, { timeout: WAIT_MS });
-      await setParam(page, '#cell-size', 16);
-      await page.waitForFunction(() => window.__cascadePose.lastGrid.cellSizePx === 16, null, { timeout: WAIT_MS });
-      await page.check('#signed');
-      await page.waitForFunction(() => window.__cascadePose.lastGrid.signed === true, null, { timeout: WAIT_MS });
-      const after = await hook(page);
-      assert.equal(after.framesProcessed, before.framesProcessed + 3, 'one new frame per change');
-      assert.equal(after.lastGrid.gridWidth, Math.floor(WIDTH / 16));
-      assert.deepEqual(after.errors, []);
-      assert.match(await page.textContent('#running'), /16 px cells, 6 bins, signed/);
-    } finally {
-      await close();
+      await context.close();
     }
   });
 });
 
 describe('bad input surfaces as a readable error, not a crash', () => {
-  test('an invalid cell size typed into the params form shows the wasm message; fixing it recovers', { timeout: TEST_TIMEOUT_MS }, async () => {
-    const { page, pageErrors, close } = await openDemo('?source=webcam');
+  test('a corrupt model file shows what is wrong with it', { timeout: TEST_TIMEOUT_MS }, async () => {
+    const dir = path.join(REPO_ROOT, 'target', 'e2e');
+    mkdirSync(dir, { recursive: true });
+    const bytes = readFileSync(MODEL);
+    bytes[1000] ^= 0xff;
+    writeFileSync(path.join(dir, 'corrupt-cascades.bin'), bytes);
+    const { page, pageErrors, close } = await openDemo('?model=../target/e2e/corrupt-cascades.bin&source=webcam');
     try {
-      await waitForFrames(page, 2);
-      await setParam(page, '#cell-size', 3);
       const message = await waitForError(page);
-      assert.match(message, /option `cellSizePx` = 3 is invalid/);
-      assert.match(message, /still running the previous parameters/);
-      // Not a crash: the previous processor keeps going.
-      const { framesProcessed } = await hook(page);
-      await waitForFrames(page, framesProcessed + 3);
-      assert.equal((await hook(page)).lastGrid.cellSizePx, 8);
-      // A valid value clears the error and takes effect.
-      await setParam(page, '#cell-size', 16);
-      await page.waitForFunction(() => window.__cascadePose.lastGrid.cellSizePx === 16, null, { timeout: WAIT_MS });
-      assert.equal(await page.isHidden('#error'), true);
-      assert.deepEqual((await hook(page)).errors.length, 1);
+      assert.match(message, /the model .*corrupt-cascades\.bin could not be loaded: model checksum mismatch: .*\(the file is corrupt\)/);
+      assert.match(await page.textContent('#model-status'), /could not be loaded/);
+      const state = await hook(page);
+      assert.equal(state.framesProcessed, 0);
       assert.deepEqual(pageErrors, []);
     } finally {
       await close();
     }
   });
 
-  test('an invalid cell size in the URL shows the wasm message at start-up', { timeout: TEST_TIMEOUT_MS }, async () => {
-    const { page, pageErrors, close } = await openDemo('?source=webcam&cellSize=3');
+  test('a missing model file says so', { timeout: TEST_TIMEOUT_MS }, async () => {
+    const { page, pageErrors, close } = await openDemo('?model=../models/no-such-model.bin');
     try {
+      assert.match(await waitForError(page), /could not fetch the model .*no-such-model\.bin: HTTP 404/);
+      assert.deepEqual(pageErrors, []);
+    } finally {
+      await close();
+    }
+  });
+
+  test('an invalid parameter shows the wasm message and keeps the previous detector; fixing it recovers', { timeout: TEST_TIMEOUT_MS }, async () => {
+    const { page, pageErrors, close } = await openGolden();
+    try {
+      await setParam(page, '#filter-cascades', 200);
       const message = await waitForError(page);
-      assert.match(message, /option `cellSizePx` = 3 is invalid/);
+      assert.match(message, /option `filter_cascades` = 200 is invalid: at most `cascades`/);
+      assert.match(message, /still running the previous parameters/);
+      assert.equal((await hook(page)).running.filterCascades, 3);
+      await setParam(page, '#filter-cascades', 10);
+      await page.waitForFunction(() => window.__cascadePose.running.filterCascades === 10, null, { timeout: WAIT_MS });
+      assert.equal(await page.isHidden('#error'), true);
+      assert.equal((await hook(page)).errors.length, 1);
+      assert.deepEqual(pageErrors, []);
+    } finally {
+      await close();
+    }
+  });
+
+  test('an invalid parameter in the URL shows the wasm message at start-up', { timeout: TEST_TIMEOUT_MS }, async () => {
+    const { page, pageErrors, close } = await openDemo('?source=webcam&minHeightPx=500');
+    try {
+      assert.match(await waitForError(page), /option `min_height_px` = 500 is invalid: 32 to 192 px/);
       const state = await hook(page);
       assert.equal(state.framesProcessed, 0);
-      assert.equal(state.errors.length, 1);
       assert.deepEqual(pageErrors, []);
     } finally {
       await close();
@@ -343,12 +501,11 @@ describe('bad input surfaces as a readable error, not a crash', () => {
     try {
       // 8193 px: one more than MAX_FRAME_SIDE_PX (src/image.rs). The browser decodes it; the wasm refuses it.
       const wide = encodePng(8193, 1, grayImage(8193, 1, (x) => x % 256));
+      await page.waitForFunction(() => window.__cascadePose.classes > 0, null, { timeout: WAIT_MS });
       await chooseFile(page, '#source-image', 'wide.png', 'image/png', wide);
-      const message = await waitForError(page);
-      assert.match(message, /frame size 8193x1 px is not usable/);
+      assert.match(await waitForError(page), /frame size 8193x1 px is not usable/);
       assert.equal((await hook(page)).framesProcessed, 0);
-      const small = encodePng(64, 48, grayImage(64, 48, (x, y) => ((x >> 3) + (y >> 3)) % 2 ? 200 : 40));
-      await chooseFile(page, '#source-image', 'checkers.png', 'image/png', small);
+      await chooseFile(page, '#source-image', 'people.png', 'image/png', GOLDEN_PNG);
       await waitForFrames(page, 1);
       assert.equal(await page.isHidden('#error'), true);
       assert.deepEqual(pageErrors, []);
@@ -361,8 +518,7 @@ describe('bad input surfaces as a readable error, not a crash', () => {
     const { page, pageErrors, close } = await openDemo();
     try {
       await chooseFile(page, '#source-image', 'not-an-image.png', 'image/png', Buffer.from('this is not a PNG'));
-      const message = await waitForError(page);
-      assert.match(message, /could not decode the image file not-an-image\.png/);
+      assert.match(await waitForError(page), /could not decode the image file not-an-image\.png/);
       assert.equal((await hook(page)).framesProcessed, 0);
       assert.deepEqual(pageErrors, []);
     } finally {

@@ -69,3 +69,21 @@ export function grayImage(width, height, value) {
   }
   return rgba;
 }
+
+/** An 8-bit binary PGM (P5) as {width, height, rgba} (gray to RGBA, alpha 255). */
+export function pgmToRgba(bytes) {
+  const header = bytes.subarray(0, 64).toString('latin1').match(/^P5\s+(\d+)\s+(\d+)\s+255\s/);
+  if (!header) throw new Error('not an 8-bit binary PGM');
+  const [width, height] = [Number(header[1]), Number(header[2])];
+  const gray = bytes.subarray(header[0].length, header[0].length + width * height);
+  const rgba = new Uint8Array(width * height * 4);
+  for (let i = 0; i < gray.length; i++) rgba.set([gray[i], gray[i], gray[i], 255], 4 * i);
+  return { width, height, rgba };
+}
+
+/** The w x h rectangle at (x, y) of an RGBA image {width, height, rgba}. */
+export function cropRgba({ width, rgba }, x, y, w, h) {
+  const out = new Uint8Array(w * h * 4);
+  for (let row = 0; row < h; row++) out.set(rgba.subarray(((y + row) * width + x) * 4, ((y + row) * width + x + w) * 4), row * w * 4);
+  return { width: w, height: h, rgba: out };
+}
