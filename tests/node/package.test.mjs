@@ -1,6 +1,7 @@
 // The npm package as a user gets it: `npm pack` of pkg/, the tarball installed into a scratch folder,
-// and a user's script (consumer/use-package.mjs) that imports `cascade-pose`, loads the model the
-// package ships, detects the golden walkers and checks the result shapes and the errors.
+// a user's script (consumer/use-package.mjs) that imports `cascade-pose`, loads the model the package
+// ships, detects the golden walkers and checks the result shapes and the errors, and a TypeScript
+// user's code (consumer/use-types.ts) type-checked against the package's .d.ts.
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { execFileSync } from 'node:child_process';
@@ -27,6 +28,16 @@ test('npm pack of pkg/ installs into a fresh project and detects people from Nod
     copyFileSync(path.join(root, 'tests/node/consumer/use-package.mjs'), path.join(project, 'use-package.mjs'));
     const out = execFileSync('node', ['use-package.mjs', path.join(root, 'tests/golden/people.pgm')], { cwd: project, encoding: 'utf8' });
     const r = JSON.parse(out);
+    // The types: a TypeScript user's code compiles against the installed package's .d.ts (strict,
+    // the .d.ts itself checked too), and misuse marked @ts-expect-error is an error.
+    copyFileSync(path.join(root, 'tests/node/consumer/use-types.ts'), path.join(project, 'use-types.ts'));
+    const tsc = path.join(root, 'node_modules/typescript/bin/tsc');
+    const tscArgs = ['--noEmit', '--strict', '--module', 'nodenext', '--moduleResolution', 'nodenext', '--target', 'es2022', '--lib', 'es2022,esnext.disposable,dom', 'use-types.ts'];
+    try {
+      execFileSync('node', [tsc, ...tscArgs], { cwd: project, encoding: 'utf8' });
+    } catch (error) {
+      assert.fail(`tsc found errors in the package's types:\n${error.stdout}${error.stderr}`);
+    }
 
     assert.match(r.version, /^\d+\.\d+\.\d+$/);
     assert.equal(r.modelFile, 'models/cascades-v2.bin');
