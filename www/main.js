@@ -3,7 +3,7 @@
 //   camera.js (source) --ImageBitmap, transferred--> worker.js (wasm PoseDetector)
 //        --poses, saliency, stage ms--> renderer.js (frame + overlay), classes.js, pose3d.js, stats.js
 //   params.js re-creates the worker's detector on every change; model.js (in the worker) fetches the
-//   model once and keeps it in the Cache API.
+//   model once and keeps it in the Cache API; sw.js keeps the page itself for offline use.
 //
 // At most one frame is in flight: while the worker is busy, new video frames are dropped; the next
 // frame is submitted as soon as a result lands (or on the next animation frame). Every error (wasm
@@ -354,6 +354,10 @@ const app = new App(
   search,
 );
 window.__cascadePose = app.hook;
+// Offline use once loaded (sw.js); where service workers are unavailable the page works online only.
+navigator.serviceWorker?.register(new URL('./sw.js', import.meta.url)).catch((error) => {
+  console.warn(`cascade-pose: no offline use: the service worker did not register (${error.message})`);
+});
 window.addEventListener('error', (event) => app.showError(`uncaught: ${event.message}`));
 window.addEventListener('unhandledrejection', (event) => app.showError(`unhandled rejection: ${event.reason?.message ?? event.reason}`));
 app.start();

@@ -436,6 +436,35 @@ describe('the other sources', () => {
   });
 });
 
+describe('offline use', () => {
+  test('once loaded, the page works with the server gone (service worker and model cache)', { timeout: TEST_TIMEOUT_MS }, async () => {
+    // Its own server, so that stopping it leaves the other tests' alone.
+    const own = await serveRepo();
+    const context = await browser.newContext();
+    try {
+      const page = await context.newPage();
+      const pageErrors = [];
+      page.on('pageerror', (error) => pageErrors.push(error.message));
+      await page.goto(`${own.origin}/www/`);
+      await page.waitForFunction(() => window.__cascadePose.classes > 0, null, { timeout: WAIT_MS });
+      await page.evaluate(() => navigator.serviceWorker.ready.then(() => undefined));
+      await own.close();
+      await page.reload();
+      await page.waitForFunction(() => window.__cascadePose?.classes > 0 || window.__cascadePose?.errors.length > 0, null, { timeout: WAIT_MS });
+      const state = await hook(page);
+      assert.deepEqual(state.errors, []);
+      assert.equal(state.model.fromCache, true);
+      await chooseFile(page, '#source-image', 'people.png', 'image/png', GOLDEN_PNG);
+      await waitForFrames(page, 1);
+      assert.equal((await hook(page)).lastPoses.length, 2);
+      assert.deepEqual(pageErrors, []);
+    } finally {
+      await context.close();
+      await own.close().catch(() => {});
+    }
+  });
+});
+
 describe('bad input surfaces as a readable error, not a crash', () => {
   test('a corrupt model file shows what is wrong with it', { timeout: TEST_TIMEOUT_MS }, async () => {
     const dir = path.join(REPO_ROOT, 'target', 'e2e');
