@@ -20,8 +20,15 @@ import { cropRgba, encodePng, grayImage, pgmToRgba } from './png.mjs';
 const CLIP = path.join(REPO_ROOT, 'target', 'e2e', 'webcam.mjpeg');
 /** The size scripts/make-clip.sh scales the clip to. */
 const CLIP_SIZE = { width: 640, height: 480 };
-/** Whether the clips have people in them (make-clip.sh and make-sample.sh use vtest when present). */
-const CLIPS_HAVE_PEOPLE = existsSync(path.join(path.dirname(REPO_ROOT), 'shared', 'data', 'video', 'vtest.webm'));
+/**
+ * Whether the fake webcam clip has people in it: make-clip.sh records what it made the clip from
+ * (vtest, our rendered walkers, or as a last resort ffmpeg's testsrc2, which has nobody).
+ */
+function clipHasPeople() {
+  const source = `${CLIP}.source`;
+  if (existsSync(source)) return readFileSync(source, 'utf8').trim() !== 'testsrc2';
+  return existsSync(path.join(path.dirname(REPO_ROOT), 'shared', 'data', 'video', 'vtest.webm'));
+}
 const MODEL = path.join(REPO_ROOT, 'models', 'cascades-v2.bin');
 /** How long to wait for the page to get somewhere (first frames, an error); generous for 2-core CI. */
 const WAIT_MS = 30_000;
@@ -210,7 +217,11 @@ describe('the demo with the fake webcam (?source=webcam)', () => {
     assert.ok(state.wasmMemoryBytes > 0);
   });
 
-  test('people in the clip are found and drawn on the overlay', { timeout: TEST_TIMEOUT_MS, skip: !CLIPS_HAVE_PEOPLE && 'the fake webcam clip has no people (../shared is absent)' }, async () => {
+  test('people in the clip are found and drawn on the overlay', { timeout: TEST_TIMEOUT_MS }, async (t) => {
+    if (!clipHasPeople()) {
+      t.skip(`the fake webcam clip has nobody in it (see ${CLIP}.source)`);
+      return;
+    }
     const { page } = demo;
     await page.waitForFunction(() => window.__cascadePose.lastPoses.length > 0, null, { timeout: WAIT_MS });
     const overlay = await overlayWithPoses(page);
@@ -411,7 +422,8 @@ describe('the other sources', () => {
       await waitForFrames(page, 2);
       assert.equal(await page.textContent('#source-label'), 'sample clip');
       const { lastFrameSize, errors } = await hook(page);
-      if (CLIPS_HAVE_PEOPLE) assert.deepEqual(lastFrameSize, { width: 768, height: 576 }, 'vtest.webm is 768x576');
+      // vtest.webm is 768x576; the rendered walkers and testsrc2 (without ../shared) are 640x480.
+      assert.ok([768, 640].includes(lastFrameSize.width), `the sample clip is ${lastFrameSize.width}x${lastFrameSize.height}`);
       assert.deepEqual(errors, []);
       assert.deepEqual(pageErrors, []);
     } finally {
