@@ -621,8 +621,9 @@ impl PoseDetector {
 
     /// The people in `frame` (an `ImageData` or `{data, width, height}` with `data` a `Uint8Array`
     /// or `Uint8ClampedArray` of `width * height * 4` RGBA bytes, copied once into the input
-    /// buffer), or without one in the frame already in the input buffer; strongest first. Throws on
-    /// a bad frame (leaving the detector as it was) or, without one, if no frame size was set.
+    /// buffer), or without one in the frame already in the input buffer; strongest first. Throws for
+    /// a frame of the wrong shape or length (before anything changes), a frame shorter than
+    /// `minHeightPx` (the last results are kept), or, without a frame, if no frame size was set.
     #[wasm_bindgen(unchecked_return_type = "Pose[]")]
     pub fn detect(&mut self, frame: Option<JsFrame>) -> Result<JsValue, JsError> {
         if let Some(frame) = frame {

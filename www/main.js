@@ -191,6 +191,7 @@ class App {
       const source = await opening;
       this.source?.close();
       this.source = source;
+      this.worker.postMessage({ type: 'reset' });
       this.dirty = true;
       this.selectedBox = null;
       this.clearError('source', 'frame');

@@ -6,6 +6,7 @@
 //   {type: 'configure', options}    PoseDetector.fromBytes(model, options), freeing the previous one;
 //                                   if the options are rejected, the previous detector keeps running
 //   {type: 'frame', id, bitmap}     detects in one ImageBitmap (transferred; sent back for display)
+//   {type: 'reset'}                 d.reset(): a new source, nothing of the last one carries over
 // Messages out:
 //   {type: 'ready', version, skeletonEdges, jointNames}
 //   {type: 'model', url, bytes, fromCache}
@@ -129,6 +130,7 @@ self.onmessage = ({ data }) => {
     if (data.type === 'model') return worker.loadModel(data);
     if (data.type === 'configure') return worker.configure(data);
     if (data.type === 'frame') return worker.frame(data);
+    if (data.type === 'reset') return worker.detector?.reset();
     post({ type: 'error', during: 'frame', message: `worker: unknown message type ${data.type}`, detectorAlive: worker.detector !== null });
   });
 };
