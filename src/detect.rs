@@ -577,8 +577,9 @@ impl Detector {
     /// `(cx, cy)` covers frame pixels `[cx * cell_px, (cx + 1) * cell_px)` and likewise in y), the
     /// highest saliency of any window, at any level, whose body centre lies in it, a window of a
     /// coarser level covering the cells of its stride at that level's scale; 0 where there was none
-    /// or the filter dropped it. `cell_px` is the window stride; the grid covers the frame (rounded
-    /// up), not its border.
+    /// or the filter dropped it. It is the scan's saliency (eq. 7.1), before refinement and any
+    /// verifier. `cell_px` is the window stride; the grid covers the frame (rounded up), not its
+    /// border.
     pub fn saliency_map(&self) -> SaliencyMap<'_> {
         let (width, height) = self.saliency_size;
         SaliencyMap { values: &self.saliency_cells, width, height, cell_px: self.options.stride_px }

@@ -369,8 +369,8 @@ export interface PoseClasses {
 /**
  * The last frame's saliency map: `width` x `height` cells, row-major; cell (cx, cy) covers frame
  * pixels [cx * cellPx, (cx + 1) * cellPx) x [cy * cellPx, (cy + 1) * cellPx) and holds the highest
- * saliency, in [0, 1], of the windows whose body centre lies in it (any pyramid level). 0 x 0 before
- * the first frame and after `reset()`.
+ * saliency, in [0, 1], of the windows whose body centre lies in it (any pyramid level), as the scan
+ * saw it (before refinement and any verifier). 0 x 0 before the first frame and after `reset()`.
  */
 export interface SaliencyMap {
   width: number;
