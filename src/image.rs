@@ -158,9 +158,21 @@ impl GrayImage {
     ///
     /// Fixed point: source positions in 16.16, weights in 1/256, rounded once at the end; integer
     /// arithmetic, so every platform gets the same pixels.
+    ///
+    /// # Allocations
+    /// Its row buffers; [`GrayImage::resample_from_with`] reuses a [`Resampler`]'s.
     pub fn resample_from(&mut self, src: &GrayImage) {
+        self.resample_from_with(src, &mut Resampler::default());
+    }
+
+    /// As [`GrayImage::resample_from`], with the row buffers of `scratch` (which grow only for a
+    /// wider image than any before). Separable: each source row is blended across once into 16-bit
+    /// sums, and each output row is the blend of two of those, a loop the compiler vectorises;
+    /// the pixels are exactly those of blending the four neighbours of every output pixel.
+    pub fn resample_from_with(&mut self, src: &GrayImage, scratch: &mut Resampler) {
         let (sw, sh) = (src.width, src.height);
-        if self.width == 0 || self.height == 0 || sw == 0 || sh == 0 {
+        let (dw, dh) = (self.width, self.height);
+        if dw == 0 || dh == 0 || sw == 0 || sh == 0 {
             return;
         }
         // Position of destination pixel centre i in the source, 16.16: (i + 0.5) * s - 0.5,
@@ -171,36 +183,57 @@ impl GrayImage {
             let p0 = (p >> 16) as usize;
             (p0, (p0 + 1).min(src_len - 1), ((p >> 8) & 0xFF) as u32)
         };
-        let dw = self.width;
-        // The x positions of `position` without a division per pixel: the numerator
-        // (2x + 1) * (sw << 16) grows by a fixed step, its quotient and remainder by 2 * dw are
-        // carried along (exactly the same integers).
-        let den = 2 * dw as i64;
-        let step = 2 * ((sw as i64) << 16);
-        let (step_q, step_r) = (step / den, step % den);
-        let (first_q, first_r) = (((sw as i64) << 16) / den, ((sw as i64) << 16) % den);
-        let last = ((sw as i64) - 1) << 16;
-        for y in 0..self.height {
-            let (y0, y1, wy) = position(y, sh, self.height);
-            let (r0, r1) = (src.row(y0), src.row(y1));
-            let out = &mut self.data[y * self.width..(y + 1) * self.width];
-            let (mut q, mut r) = (first_q, first_r);
-            for o in out.iter_mut() {
-                let p = (q - (1 << 15)).clamp(0, last);
-                let x0 = (p >> 16) as usize;
-                let (x1, wx) = ((x0 + 1).min(sw - 1), ((p >> 8) & 0xFF) as u32);
-                let top = u32::from(r0[x0]) * (256 - wx) + u32::from(r0[x1]) * wx;
-                let bottom = u32::from(r1[x0]) * (256 - wx) + u32::from(r1[x1]) * wx;
-                *o = ((top * (256 - wy) + bottom * wy + (1 << 15)) >> 16) as u8;
-                q += step_q;
-                r += step_r;
-                if r >= den {
-                    r -= den;
-                    q += 1;
+        let Resampler { columns, rows, held } = scratch;
+        columns.clear();
+        columns.extend((0..dw).map(|x| {
+            let (x0, x1, wx) = position(x, sw, dw);
+            (x0 as u32, x1 as u32, wx)
+        }));
+        rows.resize(2 * dw, 0);
+        *held = [usize::MAX; 2];
+        for y in 0..dh {
+            let (y0, y1, wy) = position(y, sh, dh);
+            // Source rows y0 and y1 blended across into the two row buffers; y0 and y1 never
+            // decrease, so a row is blended once unless the scale is below 1/2.
+            for (slot, want) in [(0usize, y0), (1, y1)] {
+                if held[slot] == want {
+                    continue;
                 }
+                let other = 1 - slot;
+                if held[other] == want {
+                    let (a, b) = rows.split_at_mut(dw);
+                    if slot == 0 {
+                        a.copy_from_slice(b);
+                    } else {
+                        b.copy_from_slice(a);
+                    }
+                } else {
+                    let r = src.row(want);
+                    let out = &mut rows[slot * dw..(slot + 1) * dw];
+                    for (o, &(x0, x1, wx)) in out.iter_mut().zip(columns.iter()) {
+                        *o = u32::from(r[x0 as usize]) * (256 - wx) + u32::from(r[x1 as usize]) * wx;
+                    }
+                }
+                held[slot] = want;
+            }
+            let (top, bottom) = rows.split_at(dw);
+            let out = &mut self.data[y * dw..(y + 1) * dw];
+            for ((o, &t), &b) in out.iter_mut().zip(top.iter()).zip(bottom.iter()) {
+                *o = ((t * (256 - wy) + b * wy + (1 << 15)) >> 16) as u8;
             }
         }
     }
+}
+
+/// The row buffers of [`GrayImage::resample_from_with`], kept from frame to frame.
+#[derive(Debug, Clone, Default)]
+pub struct Resampler {
+    /// Per output column: the two source columns and the weight of the second, in 1/256.
+    columns: Vec<(u32, u32, u32)>,
+    /// Two source rows blended across, in 1/256 (`[top | bottom]`, each the output's width).
+    rows: Vec<u32>,
+    /// Which source rows `rows` holds.
+    held: [usize; 2],
 }
 
 #[cfg(test)]

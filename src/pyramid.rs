@@ -4,7 +4,7 @@
 //! level i-1 shrunk by `scale_step`, down to the smallest size that still holds the window.
 
 use crate::error::{Error, Result};
-use crate::image::GrayImage;
+use crate::image::{GrayImage, Resampler};
 
 /// Options for [`PyramidSpec::from_options`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -125,12 +125,19 @@ pub struct Pyramid {
     levels: Vec<GrayImage>,
     sizes: Vec<(usize, usize)>,
     len: usize,
+    resampler: Resampler,
 }
 
 impl Pyramid {
     /// An empty pyramid for `spec`.
     pub fn new(spec: PyramidSpec) -> Self {
-        Self { spec, levels: Vec::new(), sizes: Vec::with_capacity(spec.max_levels), len: 0 }
+        Self {
+            spec,
+            levels: Vec::new(),
+            sizes: Vec::with_capacity(spec.max_levels),
+            len: 0,
+            resampler: Resampler::default(),
+        }
     }
 
     /// Rebuilds the levels from `base`: level 0 is a copy of `base`, each further level is resampled from
@@ -155,8 +162,8 @@ impl Pyramid {
             }
             match done.last() {
                 None if (w, h) == (base.width(), base.height()) => level.data_mut().copy_from_slice(base.data()),
-                None => level.resample_from(base),
-                Some(prev) => level.resample_from(prev),
+                None => level.resample_from_with(base, &mut self.resampler),
+                Some(prev) => level.resample_from_with(prev, &mut self.resampler),
             }
         }
     }
