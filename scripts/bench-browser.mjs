@@ -7,7 +7,7 @@
 //   node scripts/bench-browser.mjs --detector MODEL.bin [--images DIR] [--frames N]
 //        [--options '{"stridePx": 8}'] [--opencv-input gray|rgb]
 //
-// --detector MODEL.bin  a cascades model (e.g. models/cascades-v2.bin); a file outside the repository
+// --detector MODEL.bin  a cascades model (e.g. models/cascades-v3.bin); a file outside the repository
 //                       is copied to target/bench/model.bin so the page can fetch it.
 // --images DIR          every .png/.jpg/.jpeg in DIR (sorted by name, all of one size) is a frame, decoded
 //                       in the page; files outside the repository are copied to target/bench/frames/.

@@ -3,7 +3,7 @@
 # --model`, per stage) against OpenCV's HOG people detector (scripts/opencv-hog.py, scale 1.05,
 # stride 8), with the ratio.
 #
-#   bash scripts/bench-native.sh MODEL [FRAMES_DIR] [ROUNDS]
+#   bash scripts/bench-native.sh MODEL [FRAMES_DIR] [ROUNDS] [-- detector options of `bench --model`]
 #
 # FRAMES_DIR holds the frames (PNG or JPEG, any size); by default 640x480 frames made with ffmpeg from
 # ../shared/data/video/vtest-frames (every 10th of the first 150) in target/bench/frames640. Each
@@ -11,9 +11,14 @@
 # the machine's load falls on both.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-MODEL="${1:?usage: scripts/bench-native.sh MODEL [FRAMES_DIR] [ROUNDS]}"
-FRAMES="${2:-target/bench/frames640}"
-ROUNDS="${3:-20}"
+MODEL="${1:?usage: scripts/bench-native.sh MODEL [FRAMES_DIR] [ROUNDS] [-- detector options]}"
+shift
+FRAMES="target/bench/frames640"
+ROUNDS=20
+if [ $# -gt 0 ] && [ "$1" != "--" ]; then FRAMES="$1"; shift; fi
+if [ $# -gt 0 ] && [ "$1" != "--" ]; then ROUNDS="$1"; shift; fi
+[ "${1:-}" = "--" ] && shift
+EXTRA=("$@")
 
 if [ ! -d "$FRAMES" ]; then
   src=../shared/data/video/vtest-frames
@@ -44,7 +49,7 @@ PY
 : > target/bench/ours.txt
 : > target/bench/hog-ms.txt
 for r in $(seq 1 "$ROUNDS"); do
-  run_ours() { target/release/cascade-pose bench --model "$MODEL" "${images[@]}" --frames 1 | tail -1 >> target/bench/ours.txt; }
+  run_ours() { target/release/cascade-pose bench --model "$MODEL" "${images[@]}" --frames 1 "${EXTRA[@]}" | tail -1 >> target/bench/ours.txt; }
   run_hog() {
     "$PY" scripts/opencv-hog.py --annotations target/bench/frames.json --out target/bench/hog.json >/dev/null
     "$PY" -c 'import json; [print(i["ms"]) for i in json.load(open("target/bench/hog.json"))["images"] if "ms" in i]' >> target/bench/hog-ms.txt

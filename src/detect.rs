@@ -436,8 +436,9 @@ impl Detector {
         self.detection_votes.clear();
         let stride = self.options.stride_px;
         // Verification first (crate::verify): each candidate's score becomes sqrt(saliency · p),
-        // and those that refinement is unlikely to lift to min_score go before it, since it is
-        // what costs (a half-stride move changes a score by less than a quarter, as a rule).
+        // and those under half of min_score go before the refinement, which is what costs. The
+        // template is sharp in position: a half-stride move can double a score (the left walker
+        // of the golden frame goes from under 0.1 to 0.23), so the margin is wide.
         if let Some(v) = self.model.verifier() {
             for c in &mut self.candidates {
                 let m = v.margin(&self.hists[c.level], (c.x, c.y), &mut self.verify_buf)?;
@@ -652,8 +653,9 @@ pub struct SaliencyMap<'a> {
     pub cell_px: usize,
 }
 
-/// With a verifier, candidates scoring at least this fraction of `min_score` are refined.
-const REFINE_FROM: f32 = 0.75;
+/// With a verifier, candidates scoring at least this fraction of `min_score` are refined (at 0.75
+/// the golden frame loses a walker; refining all of them costs 8 ms more a 640x480 frame).
+const REFINE_FROM: f32 = 0.5;
 
 /// Intersection over union of two boxes `[x1, y1, x2, y2]`.
 pub fn iou(a: &[f32; 4], b: &[f32; 4]) -> f32 {

@@ -1,7 +1,8 @@
-//! The shipped detector model, `models/cascades-v2.bin`, on the committed golden frame (two rendered
-//! walkers, `examples/golden_frames.rs`): each walker is found where it is with a plausible pose,
-//! blank and noise frames give nobody, and the detections equal `tests/golden/cascades-v2.detections`,
-//! which `tests/web.rs` checks again in the browser (so native and wasm builds find the same people).
+//! The detector models, `models/cascades-v3.bin` (shipped) and `cascades-v2.bin`, on the committed
+//! golden frame (two rendered walkers, `examples/golden_frames.rs`): each walker is found where it
+//! is with a plausible pose, blank and noise frames give nobody, and the detections equal
+//! `tests/golden/cascades-vN.detections`, which `tests/web.rs` checks again in the browser (so
+//! native and wasm builds find the same people).
 //!
 //! Set `CASCADE_POSE_BLESS=1` to rewrite the golden detections (only ever for a new model file).
 #![cfg(not(target_arch = "wasm32"))]
@@ -14,10 +15,8 @@ use cascade_pose::image::GrayImage;
 use cascade_pose::model::cascades::from_bytes;
 use cascade_pose::poseset::PoseSet;
 
-const BLOB: &[u8] = include_bytes!("../models/cascades-v2.bin");
-
-fn detector(options: &DetectOptions) -> Detector {
-    Detector::new(from_bytes(BLOB).unwrap(), options).unwrap()
+fn detector(blob: &[u8], options: &DetectOptions) -> Detector {
+    Detector::new(from_bytes(blob).unwrap(), options).unwrap()
 }
 
 fn people_frame() -> GrayImage {
@@ -26,19 +25,28 @@ fn people_frame() -> GrayImage {
 }
 
 #[test]
-fn the_shipped_detector_reads_a_4px_grid_and_fits_the_budget() {
-    assert!(BLOB.len() <= 2 * 1024 * 1024, "{} bytes is over the 2 MB budget", BLOB.len());
-    let m = from_bytes(BLOB).unwrap();
-    assert_eq!((m.hist_grid_px(), m.classes().len(), m.grid()), (4, 64, (8, 8)));
-    assert_eq!(cascade_pose::model::cascades::to_bytes(&m).unwrap(), BLOB);
+fn the_detectors_read_a_4px_grid_and_fit_the_budget() {
+    for (name, blob, _) in frames::MODELS {
+        assert!(blob.len() <= 2 * 1024 * 1024, "{name}: {} bytes is over the 2 MB budget", blob.len());
+        let m = from_bytes(blob).unwrap();
+        assert_eq!((m.hist_grid_px(), m.classes().len(), m.grid()), (4, 64, (8, 8)), "{name}");
+        assert_eq!(cascade_pose::model::cascades::to_bytes(&m).unwrap(), blob, "{name}");
+    }
+    // v3 is v2's cascades with a verifier.
+    let (v3, v2) = (from_bytes(frames::MODELS[0].1).unwrap(), from_bytes(frames::MODELS[1].1).unwrap());
+    assert!(v3.verifier().is_some() && v2.verifier().is_none());
+    assert_eq!(v3.without_verifier(), v2);
 }
 
 #[test]
 fn each_rendered_walker_is_found_where_it_is() {
     let truth = PoseSet::from_json(include_str!("golden/people.truth.json")).unwrap();
     let frame = people_frame();
-    for (run, options) in frames::golden_options() {
-        let mut d = detector(&options);
+    for ((name, blob, _), (run, options)) in
+        frames::MODELS.into_iter().flat_map(|m| frames::golden_options().map(move |o| (m, o)))
+    {
+        let run = format!("{name} {run}");
+        let mut d = detector(blob, &options);
         let mut found = Vec::new();
         d.detect(&frame, &mut found).unwrap();
         for person in &truth.images[0].people {
@@ -74,10 +82,12 @@ fn blank_and_noise_frames_give_nobody() {
         .collect();
     for (name, px) in [("blank", vec![128u8; w * h]), ("noise", noise)] {
         let frame = GrayImage::from_vec(w, h, px).unwrap();
-        for (run, options) in frames::golden_options() {
-            let mut found = Vec::new();
-            detector(&options).detect(&frame, &mut found).unwrap();
-            assert!(found.is_empty(), "{run} on the {name} frame: {found:#?}");
+        for (model, blob, _) in frames::MODELS {
+            for (run, options) in frames::golden_options() {
+                let mut found = Vec::new();
+                detector(blob, &options).detect(&frame, &mut found).unwrap();
+                assert!(found.is_empty(), "{model} {run} on the {name} frame: {found:#?}");
+            }
         }
     }
 }
@@ -85,15 +95,18 @@ fn blank_and_noise_frames_give_nobody() {
 #[test]
 fn the_detections_are_the_golden_ones() {
     let frame = people_frame();
-    let mut text = String::new();
-    for (run, options) in frames::golden_options() {
-        let mut found = Vec::new();
-        detector(&options).detect(&frame, &mut found).unwrap();
-        text += &frames::describe(run, &found);
+    for (name, blob, golden) in frames::MODELS {
+        let mut text = String::new();
+        for (run, options) in frames::golden_options() {
+            let mut found = Vec::new();
+            detector(blob, &options).detect(&frame, &mut found).unwrap();
+            text += &frames::describe(run, &found);
+        }
+        let file = format!("{}/tests/golden/{name}.detections", env!("CARGO_MANIFEST_DIR"));
+        if std::env::var_os("CASCADE_POSE_BLESS").is_some() {
+            std::fs::write(&file, &text).unwrap();
+            continue;
+        }
+        assert_eq!(text, golden, "detections differ from {file}");
     }
-    if std::env::var_os("CASCADE_POSE_BLESS").is_some() {
-        std::fs::write(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/golden/cascades-v2.detections"), &text).unwrap();
-        return;
-    }
-    assert_eq!(text, frames::GOLDEN, "detections differ from tests/golden/cascades-v2.detections");
 }

@@ -43,7 +43,7 @@ fn rebuilding_a_pyramid_allocates_nothing() {
 #[test]
 fn detecting_in_frames_of_a_seen_size_allocates_nothing() {
     use cascade_pose::detect::{DetectOptions, Detector};
-    let model = cascade_pose::model::cascades::from_bytes(include_bytes!("../models/cascades-v2.bin")).unwrap();
+    let model = cascade_pose::model::cascades::from_bytes(include_bytes!("../models/cascades-v3.bin")).unwrap();
     // A low score, so that the frames have candidates and kept people to allocate for.
     let options =
         DetectOptions { cascades: 20, filter_cascades: 5, stride_px: 16, min_score: 0.05, ..DetectOptions::default() };

@@ -170,21 +170,24 @@ fn the_pose_detector_returns_named_keypoints_and_rejects_bad_input() {
 #[path = "support/frames.rs"]
 mod frames;
 
-/// The shipped detector finds, in the browser, the same people as natively: the detections on the
-/// golden frame equal the file `tests/detect_golden.rs` checks (stored and on-line cascades).
+/// The detectors find, in the browser, the same people as natively: the detections on the golden
+/// frame equal the files `tests/detect_golden.rs` checks (stored and on-line cascades; v3 with its
+/// window verifier, v2 without).
 #[wasm_bindgen_test]
-fn the_shipped_detector_finds_the_golden_people_in_the_browser() {
+fn the_detectors_find_the_golden_people_in_the_browser() {
     use cascade_pose::detect::Detector;
     let (w, h, px) = frames::pgm(frames::PEOPLE_PGM);
     let frame = GrayImage::from_vec(w, h, px.to_vec()).unwrap();
-    let mut text = String::new();
-    for (run, options) in frames::golden_options() {
-        let model = cascade_pose::model::cascades::from_bytes(include_bytes!("../models/cascades-v2.bin")).unwrap();
-        let mut found = Vec::new();
-        Detector::new(model, &options).unwrap().detect(&frame, &mut found).unwrap();
-        text += &frames::describe(run, &found);
+    for (name, blob, golden) in frames::MODELS {
+        let mut text = String::new();
+        for (run, options) in frames::golden_options() {
+            let model = cascade_pose::model::cascades::from_bytes(blob).unwrap();
+            let mut found = Vec::new();
+            Detector::new(model, &options).unwrap().detect(&frame, &mut found).unwrap();
+            text += &frames::describe(run, &found);
+        }
+        assert_eq!(text, golden, "{name}");
     }
-    assert_eq!(text, frames::GOLDEN);
 }
 
 /// `PoseDetector.fromBytes` and `detect(frame)` on a frame object, as a page passes an `ImageData`:
@@ -201,7 +204,7 @@ fn the_pose_detector_reads_frame_objects_and_reports_class_scores_and_saliency()
     Reflect::set(&frame, &"data".into(), &Uint8ClampedArray::from(&rgba[..])).unwrap();
     Reflect::set(&frame, &"width".into(), &(w as u32).into()).unwrap();
     Reflect::set(&frame, &"height".into(), &(h as u32).into()).unwrap();
-    let mut d = PoseDetector::from_bytes(include_bytes!("../models/cascades-v2.bin"), None).unwrap();
+    let mut d = PoseDetector::from_bytes(include_bytes!("../models/cascades-v3.bin"), None).unwrap();
     assert_eq!(get(&d.saliency().unwrap(), "width").as_f64(), Some(0.0), "no frame yet");
     let poses: Array = d.detect(Some(frame.clone().unchecked_into())).unwrap().dyn_into().unwrap();
     assert_eq!(poses.length(), 2, "the golden frame has two walkers");

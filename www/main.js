@@ -11,7 +11,7 @@
 // in window.__cascadePose.errors; nothing is swallowed.
 //
 // URL parameters: ?source=webcam|sample opens that source at start-up (the e2e tests use this);
-// ?model=URL another model file (default ../pkg/models/cascades-v2.bin, the package's); ?repeat=1
+// ?model=URL another model file (default ../pkg/models/cascades-v3.bin, the package's); ?repeat=1
 // processes an image file over and over (a still video, for timing); detector options by name
 // (?minHeightPx=64&cascades=50, see params.js); ?saliency=1 shows the saliency map.
 //
@@ -30,7 +30,7 @@ import { Renderer } from './renderer.js';
 import { Stats } from './stats.js';
 
 /** The package's detector model, versioned by name (a published version is never rewritten). */
-const DEFAULT_MODEL_URL = new URL('../pkg/models/cascades-v2.bin', import.meta.url).href;
+const DEFAULT_MODEL_URL = new URL('../pkg/models/cascades-v3.bin', import.meta.url).href;
 /** The bundled sample clip, made at build time by scripts/make-sample.sh (not committed). */
 const SAMPLE_URL = new URL('./sample/sample.webm', import.meta.url).href;
 /** A selected person is followed to the next frame's box that overlaps theirs at least this much. */

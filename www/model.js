@@ -1,7 +1,7 @@
 // model.js: fetches a model file once and keeps it in the Cache API, so later visits (and offline
 // ones) load it from the cache.
 //
-// Model files have versioned names (models/cascades-v2.bin) and a published version is never
+// Model files have versioned names (models/cascades-v3.bin) and a published version is never
 // rewritten, so a cached copy never goes stale: the cache is looked at first. A download is only put
 // in the cache once the caller has parsed it (remember()), so a corrupt or truncated file is never
 // kept. Without the Cache API (an insecure origin, some private modes) every load fetches.

@@ -7,8 +7,8 @@
 // detector model into PKG_DIR/models/ and rewrites package.json so that the package names it:
 //   "files"        gains models/<file>, so `npm pack` ships it;
 //   "exports"      the module (with its types), the wasm, the models and package.json, so Node and
-//                  bundlers can resolve `cascade-pose/models/cascades-v2.bin`;
-//   "cascadePose"  {"models": {"detector": "models/cascades-v2.bin"}}: which file is which.
+//                  bundlers can resolve `cascade-pose/models/cascades-v3.bin`;
+//   "cascadePose"  {"models": {"detector": "models/cascades-v3.bin"}}: which file is which.
 // Run by scripts/build-wasm.sh after every wasm-pack build; running it twice gives the same result.
 
 import { copyFileSync, mkdirSync, readFileSync, writeFileSync } from 'node:fs';
@@ -16,7 +16,7 @@ import path from 'node:path';
 import { fileURLToPath } from 'node:url';
 
 /** The models the package ships, by role: the detector's is the one PoseDetector needs. */
-const MODELS = { detector: 'cascades-v2.bin' };
+const MODELS = { detector: 'cascades-v3.bin' };
 
 const repo = path.resolve(path.dirname(fileURLToPath(import.meta.url)), '..', '..');
 const pkgDir = process.argv[2];

@@ -49,12 +49,12 @@ pub(crate) const USAGE: &str = "usage:
       training photos for detections that are none of their people (parts, wrong scales); --hist-grid puts blocks on a grid of PX
       pixels (4 by default, what the detector's fast histograms need; 1: anywhere, as cascades-v1)
       (needs --features train)
-  cascade-pose train verifier --cascades IN --out FILE [--hard-negatives PASSES] [--c C] [--seed N]
-                              [--data DIR] [--data-seed N] [--threads T]
+  cascade-pose train verifier --cascades IN --out FILE [--hard-negatives PASSES] [--c C (0.1)] [--jitter K]
+                              [--seed N] [--data DIR] [--data-seed N] [--threads T]
       add a window verifier to the cascades model IN (a dense linear HOG template that re-scores the
       windows the cascades propose, and the box scale): a linear SVM on the training set's people
-      against its background windows and the detector's false detections on the INRIA training
-      backgrounds and the TUD training photos, mined again after each of PASSES (default 2) retrainings;
+      (and K jittered copies of each, default 0: scaled up to 1.1 times either way, moved up to 4 px) against its background windows and the detector's false detections on the INRIA training
+      backgrounds and the TUD training photos, mined again after each of PASSES (default 4) retrainings;
       prints false positives per held-out background image after each (needs --features train)
   cascade-pose eval classes (--model FILE | --train) [--baselines] [--trees N] [--data DIR]
                             [--data-seed N] [--renders-per-class K] [--keeps 10,50,100,400]

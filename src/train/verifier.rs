@@ -15,7 +15,7 @@ use crate::train::rejectors::LabelledCrops;
 use crate::train::rng::Rng;
 use crate::train::svm::{self, SvmOptions};
 use crate::verify::Verifier;
-use crate::window::{WINDOW_HEIGHT_PX, WINDOW_WIDTH_PX};
+use crate::window::{BODY_BOTTOM_Y, BODY_CENTRE_X, BODY_TOP_Y, WINDOW_HEIGHT_PX, WINDOW_WIDTH_PX};
 
 /// Descriptors of labelled windows, [`Verifier::dims`] values each.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -85,6 +85,46 @@ impl Windows {
     }
 }
 
+/// Writes into `out` the 96x160 crop `crop` scaled by `scale` about the window's body centre and
+/// moved by `(dx, dy)` pixels (bilinear, edges replicated): a person as the pyramid's scale steps
+/// and the scan's stride present them, slightly off the training alignment.
+pub fn jittered(crop: &[u8], scale: f32, (dx, dy): (f32, f32), out: &mut [u8]) {
+    let (w, h) = (WINDOW_WIDTH_PX, WINDOW_HEIGHT_PX);
+    let (cx, cy) = (BODY_CENTRE_X, (BODY_TOP_Y + BODY_BOTTOM_Y) / 2.0);
+    let at = |x: isize, y: isize| {
+        f32::from(crop[y.clamp(0, h as isize - 1) as usize * w + x.clamp(0, w as isize - 1) as usize])
+    };
+    for (i, o) in out.iter_mut().enumerate().take(w * h) {
+        let (x, y) = ((i % w) as f32 + 0.5, (i / w) as f32 + 0.5);
+        let u = cx + (x - cx - dx) / scale - 0.5;
+        let v = cy + (y - cy - dy) / scale - 0.5;
+        let (x0, y0) = (u.floor(), v.floor());
+        let (fx, fy) = (u - x0, v - y0);
+        let (x0, y0) = (x0 as isize, y0 as isize);
+        let top = at(x0, y0) * (1.0 - fx) + at(x0 + 1, y0) * fx;
+        let bottom = at(x0, y0 + 1) * (1.0 - fx) + at(x0 + 1, y0 + 1) * fx;
+        *o = (top * (1.0 - fy) + bottom * fy).round().clamp(0.0, 255.0) as u8;
+    }
+}
+
+/// `count` jittered copies of every crop of `crops` ([`jittered`]): scales log-uniform in
+/// [1/1.1, 1.1] (half a pyramid step of 1.2 either way) and moves uniform in ±4 px, drawn from
+/// `seed`.
+pub fn jitter_crops(crops: &LabelledCrops, count: usize, seed: u64) -> LabelledCrops {
+    let mut rng = Rng::new(seed);
+    let mut out = LabelledCrops::default();
+    let mut px = vec![0u8; WINDOW_WIDTH_PX * WINDOW_HEIGHT_PX];
+    for i in 0..crops.len() {
+        for _ in 0..count {
+            let scale = rng.range(-(1.1f32.ln()), 1.1f32.ln()).exp();
+            let shift = (rng.range(-4.0, 4.0), rng.range(-4.0, 4.0));
+            jittered(crops.crop(i), scale, shift, &mut px);
+            out.push(&px, 0);
+        }
+    }
+    out
+}
+
 /// Options of [`train`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct VerifierOptions {
@@ -95,9 +135,10 @@ pub struct VerifierOptions {
 }
 
 impl Default for VerifierOptions {
-    /// C = 0.01, as for Dalal and Triggs' descriptor (unit-norm blocks: a large C overfits).
+    /// C = 0.1: on held-out TUD, AP@0.5 0.76 against 0.72 with Dalal and Triggs' 0.01 (4 mining
+    /// passes each, `models/README.md`).
     fn default() -> Self {
-        Self { c: 0.01, seed: 1 }
+        Self { c: 0.1, seed: 1 }
     }
 }
 
@@ -283,6 +324,33 @@ mod tests {
         let mut one = Windows::default();
         one.push_crops(&people, true, &template, 1).unwrap();
         assert_eq!(one.features, w.features[..one.features.len()]);
+    }
+
+    #[test]
+    fn jitter_is_the_identity_at_scale_1_and_moves_and_grows_the_body() {
+        let c = crop(true, 0);
+        let mut out = vec![0u8; CROP_BYTES];
+        jittered(&c, 1.0, (0.0, 0.0), &mut out);
+        assert_eq!(out, c);
+        // Moved 4 px right: column 44 now holds what column 40 held.
+        jittered(&c, 1.0, (4.0, 0.0), &mut out);
+        assert_eq!(out[50 * 96 + 44], c[50 * 96 + 40]);
+        assert_eq!(out[50 * 96 + 40], c[50 * 96 + 36]);
+        // Twice the size about (48, 80): the bar's top edge (y = 32) goes to y = 80 - 2 * 48 < 0,
+        // and its left edge (x = 40) to x = 48 - 2 * 8 = 32.
+        jittered(&c, 2.0, (0.0, 0.0), &mut out);
+        assert!(out[5 * 96 + 40] > 150 && out[80 * 96 + 30] < 100 && out[80 * 96 + 34] > 150);
+        let many = jitter_crops(
+            &{
+                let mut l = LabelledCrops::default();
+                l.push(&c, 0);
+                l
+            },
+            3,
+            1,
+        );
+        assert_eq!(many.len(), 3);
+        assert_ne!(many.crop(0), many.crop(1));
     }
 
     #[test]

@@ -68,7 +68,7 @@ test('bench.html?detector= races our PoseDetector (both builds) against OpenCV.j
   const errors = [];
   page.on('console', (message) => message.type() === 'error' && errors.push(message.text()));
   page.on('pageerror', (error) => errors.push(error.message));
-  await page.goto(`${server.origin}/www/bench.html?frames=2&detector=../models/cascades-v2.bin`);
+  await page.goto(`${server.origin}/www/bench.html?frames=2&detector=../models/cascades-v3.bin`);
   await page.waitForFunction(() => window.__benchDetector || window.__benchError, null, { timeout: WAIT_MS });
   const { result, error } = await page.evaluate(() => ({ result: window.__benchDetector, error: window.__benchError }));
   assert.equal(error, undefined);

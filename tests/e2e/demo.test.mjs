@@ -29,7 +29,7 @@ function clipHasPeople() {
   if (existsSync(source)) return readFileSync(source, 'utf8').trim() !== 'testsrc2';
   return existsSync(path.join(path.dirname(REPO_ROOT), 'shared', 'data', 'video', 'vtest.webm'));
 }
-const MODEL = path.join(REPO_ROOT, 'models', 'cascades-v2.bin');
+const MODEL = path.join(REPO_ROOT, 'models', 'cascades-v3.bin');
 /** How long to wait for the page to get somewhere (first frames, an error); generous for 2-core CI. */
 const WAIT_MS = 30_000;
 const TEST_TIMEOUT_MS = 90_000;
@@ -45,8 +45,8 @@ before(async () => {
   if (!existsSync(path.join(REPO_ROOT, 'pkg', 'cascade_pose.js'))) {
     throw new Error('pkg/cascade_pose.js is missing: run bash scripts/build-wasm.sh first');
   }
-  if (!existsSync(path.join(REPO_ROOT, 'pkg', 'models', 'cascades-v2.bin'))) {
-    throw new Error('pkg/models/cascades-v2.bin is missing: run bash scripts/build-wasm.sh first');
+  if (!existsSync(path.join(REPO_ROOT, 'pkg', 'models', 'cascades-v3.bin'))) {
+    throw new Error('pkg/models/cascades-v3.bin is missing: run bash scripts/build-wasm.sh first');
   }
   if (!existsSync(CLIP)) execFileSync('bash', [path.join(REPO_ROOT, 'scripts', 'make-clip.sh'), CLIP], { stdio: ['ignore', 'ignore', 'inherit'] });
   execFileSync('bash', [path.join(REPO_ROOT, 'scripts', 'make-sample.sh')], { stdio: ['ignore', 'ignore', 'inherit'] });
@@ -209,10 +209,10 @@ describe('the demo with the fake webcam (?source=webcam)', () => {
     assert.equal(await page.isHidden('#error'), true);
     assert.equal(state.version, crateVersion(), 'version() is the crate version');
     assert.equal(await page.textContent('#version'), `v${state.version}`);
-    assert.match(state.model.url, /\/pkg\/models\/cascades-v2\.bin$/);
+    assert.match(state.model.url, /\/pkg\/models\/cascades-v3\.bin$/);
     assert.equal(state.model.bytes, readFileSync(MODEL).length);
     assert.equal(state.classes, 64);
-    assert.match(await page.textContent('#model-status'), /cascades-v2\.bin/);
+    assert.match(await page.textContent('#model-status'), /cascades-v3\.bin/);
     assert.deepEqual(state.lastFrameSize, CLIP_SIZE);
     assert.ok(state.wasmMemoryBytes > 0);
   });

@@ -7,8 +7,13 @@ use cascade_pose::detect::{DetectOptions, Detection};
 /// The committed frame: 320x240 gray, two rendered walkers.
 pub const PEOPLE_PGM: &[u8] = include_bytes!("../golden/people.pgm");
 
-/// The golden detections of the shipped detector model on the frame, for [`golden_options`].
-pub const GOLDEN: &str = include_str!("../golden/cascades-v2.detections");
+/// The detector models and their golden detections on the frame, for [`golden_options`]: the
+/// shipped one (v3: the cascades of v2 and a window verifier) and v2 (no verifier), which must keep
+/// detecting exactly as it did.
+pub const MODELS: [(&str, &[u8], &str); 2] = [
+    ("cascades-v3", include_bytes!("../../models/cascades-v3.bin"), include_str!("../golden/cascades-v3.detections")),
+    ("cascades-v2", include_bytes!("../../models/cascades-v2.bin"), include_str!("../golden/cascades-v2.detections")),
+];
 
 /// Width, height and pixels of a binary PGM (`P5`, 8 bits) with a plain header.
 pub fn pgm(bytes: &[u8]) -> (usize, usize, &[u8]) {

@@ -46,7 +46,10 @@ pub fn train_verifier(args: &[String]) -> Result<(), String> {
     data.options.renders_per_class = cascade_pose::train::dataset::DataOptions::default().renders_per_class;
     let mut options = VerifierOptions::default();
     let (mut input, mut out): (Option<PathBuf>, Option<PathBuf>) = (None, None);
-    let mut passes = 2usize;
+    let mut passes = 4usize;
+    // Jittered copies measured worse (held-out TUD AP 0.71 against 0.76, twice the false
+    // positives on held-out backgrounds at score 0.2): off by default.
+    let mut jitter = 0usize;
     let mut threads = 2usize;
     let mut it = args.iter();
     while let Some(flag) = it.next() {
@@ -59,6 +62,7 @@ pub fn train_verifier(args: &[String]) -> Result<(), String> {
             "--seed" => options.seed = number(flag, it.next())? as u64,
             "--hard-negatives" => passes = number(flag, it.next())?,
             "--threads" => threads = number(flag, it.next())?.max(1),
+            "--jitter" => jitter = number(flag, it.next())?,
             "--c" => {
                 options.c = it
                     .next()
@@ -90,10 +94,13 @@ pub fn train_verifier(args: &[String]) -> Result<(), String> {
     }
     let mut windows = Windows::default();
     windows.push_crops(&people, true, &template, threads).map_err(|e| e.to_string())?;
+    // Off-alignment copies: the pyramid steps by 1.2 and the scan by half its stride.
+    let jittered = verifier::jitter_crops(&people, jitter, options.seed ^ 0x7177_E4);
+    windows.push_crops(&jittered, true, &template, threads).map_err(|e| e.to_string())?;
     windows.push_crops(&background, false, &template, threads).map_err(|e| e.to_string())?;
     println!(
-        "verifier windows: {} people (rendered and real training crops), {} background ({:.1} s)",
-        people.len(),
+        "verifier windows: {} people (rendered and real training crops, {jitter} jittered copies of each), {} background ({:.1} s)",
+        people.len() * (1 + jitter),
         background.len(),
         start.elapsed().as_secs_f32()
     );
