@@ -95,7 +95,7 @@ pub fn train_verifier(args: &[String]) -> Result<(), String> {
     let mut windows = Windows::default();
     windows.push_crops(&people, true, &template, threads).map_err(|e| e.to_string())?;
     // Off-alignment copies: the pyramid steps by 1.2 and the scan by half its stride.
-    let jittered = verifier::jitter_crops(&people, jitter, options.seed ^ 0x7177_E4);
+    let jittered = verifier::jitter_crops(&people, jitter, options.seed ^ 0x0071_77E4);
     windows.push_crops(&jittered, true, &template, threads).map_err(|e| e.to_string())?;
     windows.push_crops(&background, false, &template, threads).map_err(|e| e.to_string())?;
     println!(
