@@ -13,7 +13,7 @@
 //!
 //! Votes are fixed point, in units of 1 / [`VOTE_SCALE`] gray level, so that the integral histograms
 //! built from them are exact integers (see `hog.rs`). The orientation uses [`atan2_approx`] (max error
-//! 1e-5 rad); the scalar and the `simd128` kernels compute bit-identical votes.
+//! 1e-5 rad); the scalar, `simd128`, SSE2 and AVX2 kernels compute bit-identical votes.
 
 use crate::error::{Error, Result};
 use crate::image::GrayImage;
@@ -182,8 +182,9 @@ pub fn gradient_at(img: &GrayImage, x: usize, y: usize) -> (i32, i32) {
 }
 
 /// The votes of every pixel of row `y` of `img`, written to `out` (length `img.width()`). Uses the
-/// `simd128` kernel when the crate is built with that target feature, the scalar one otherwise; both
-/// give identical results.
+/// `simd128` kernel when the crate is built with that target feature, on x86_64 the AVX2 kernel
+/// where the CPU has it (checked at run time) and the SSE2 one otherwise, and the scalar one
+/// elsewhere; all give identical results.
 ///
 /// # Errors
 /// [`Error::OutputLength`] if `out.len() != img.width()`.
@@ -191,12 +192,15 @@ pub fn row_votes(img: &GrayImage, y: usize, binning: &Binning, out: &mut [Vote])
     check_row(img, out)?;
     #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
     simd::row_votes(img, y, binning, out);
-    // SAFETY: SSE2 is part of the x86_64 baseline, so every x86_64 CPU has it.
     #[cfg(target_arch = "x86_64")]
     #[allow(unsafe_code)]
-    unsafe {
-        sse2::row_votes(img, y, binning, out)
-    };
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU was just found to have AVX2.
+        unsafe { avx2::row_votes(img, y, binning, out) };
+    } else {
+        // SAFETY: SSE2 is part of the x86_64 baseline, so every x86_64 CPU has it.
+        unsafe { sse2::row_votes(img, y, binning, out) };
+    }
     #[cfg(not(any(all(target_arch = "wasm32", target_feature = "simd128"), target_arch = "x86_64")))]
     row_votes_scalar_unchecked(img, y, binning, out);
     Ok(())
@@ -253,7 +257,7 @@ fn row_votes_scalar_unchecked(img: &GrayImage, y: usize, binning: &Binning, out:
 }
 
 /// The votes of pixel 0 and of pixels `from..` of row `y` by the scalar code: what the SIMD kernels
-/// leave (the left edge, and the tail of fewer than 4 pixels with the right edge).
+/// leave (the left edge, and the tail of fewer than a vector of pixels with the right edge).
 #[cfg(any(target_arch = "x86_64", all(target_arch = "wasm32", target_feature = "simd128")))]
 fn edges_and_tail(img: &GrayImage, y: usize, binning: &Binning, out: &mut [Vote], from: usize) {
     let (w, h) = (img.width(), img.height());
@@ -364,6 +368,113 @@ mod sse2 {
                 *o = Vote { bin: b0s[k], w0: w0s[k], w1: w1s[k] };
             }
             x += 4;
+        }
+        super::edges_and_tail(img, y, binning, out, x);
+    }
+}
+
+/// The SSE2 kernel even where AVX2 is there, for tests to compare with the scalar one.
+#[cfg(all(test, target_arch = "x86_64"))]
+fn row_votes_sse2(img: &GrayImage, y: usize, binning: &Binning, out: &mut [Vote]) -> Result<()> {
+    check_row(img, out)?;
+    // SAFETY: SSE2 is part of the x86_64 baseline.
+    #[allow(unsafe_code)]
+    unsafe {
+        sse2::row_votes(img, y, binning, out)
+    };
+    Ok(())
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    //! The AVX2 twin of the SSE2 kernel, eight pixels at a time, chosen at run time where the CPU
+    //! has AVX2: the same float operations lane-wise (no FMA: multiplies and adds stay separate,
+    //! each rounded), so the votes are bit-identical to the scalar kernel's.
+    #![allow(unsafe_code)]
+    use super::{Binning, Vote, ATAN_C, VOTE_SCALE};
+    use crate::image::GrayImage;
+    use core::arch::x86_64::*;
+
+    /// Loads 8 consecutive bytes of `src` starting at `i` as eight f32 lanes.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn load8(src: &[u8], i: usize) -> __m256 {
+        let b: [u8; 8] = src[i..i + 8].try_into().unwrap_or([0; 8]);
+        let packed = _mm_cvtsi64_si128(i64::from_le_bytes(b));
+        _mm256_cvtepi32_ps(_mm256_cvtepu8_epi32(packed))
+    }
+
+    /// `mask ? a : b` lane-wise.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn select(mask: __m256, a: __m256, b: __m256) -> __m256 {
+        _mm256_or_ps(_mm256_and_ps(mask, a), _mm256_andnot_ps(mask, b))
+    }
+
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn atan2(y: __m256, x: __m256) -> __m256 {
+        let sign = _mm256_set1_ps(-0.0);
+        let ax = _mm256_andnot_ps(sign, x);
+        let ay = _mm256_andnot_ps(sign, y);
+        let num = _mm256_min_ps(ax, ay);
+        let den = _mm256_max_ps(_mm256_max_ps(ax, ay), _mm256_set1_ps(f32::MIN_POSITIVE));
+        let t = _mm256_div_ps(num, den);
+        let s = _mm256_mul_ps(t, t);
+        let mut r = _mm256_set1_ps(ATAN_C[5]);
+        for c in [ATAN_C[4], ATAN_C[3], ATAN_C[2], ATAN_C[1], ATAN_C[0]] {
+            r = _mm256_add_ps(_mm256_mul_ps(r, s), _mm256_set1_ps(c));
+        }
+        r = _mm256_mul_ps(r, t);
+        let zero = _mm256_setzero_ps();
+        let pi_2 = _mm256_set1_ps(core::f32::consts::FRAC_PI_2);
+        r = select(_mm256_cmp_ps::<_CMP_GT_OQ>(ay, ax), _mm256_sub_ps(pi_2, r), r);
+        r = select(_mm256_cmp_ps::<_CMP_LT_OQ>(x, zero), _mm256_sub_ps(_mm256_set1_ps(core::f32::consts::PI), r), r);
+        select(_mm256_cmp_ps::<_CMP_LT_OQ>(y, zero), _mm256_xor_ps(r, sign), r)
+    }
+
+    #[target_feature(enable = "avx2")]
+    pub(super) fn row_votes(img: &GrayImage, y: usize, binning: &Binning, out: &mut [Vote]) {
+        let w = img.width();
+        let h = img.height();
+        let row = img.row(y);
+        let up = img.row(y.saturating_sub(1));
+        let down = img.row((y + 1).min(h - 1));
+        let range = if binning.signed { core::f32::consts::TAU } else { core::f32::consts::PI };
+        let range_v = _mm256_set1_ps(range);
+        let inv_w = _mm256_set1_ps(binning.inv_bin_width);
+        let bins_v = _mm256_set1_epi32(binning.bins as i32);
+        let half = _mm256_set1_ps(0.5);
+        let zero = _mm256_setzero_ps();
+        let scale = _mm256_set1_ps(VOTE_SCALE);
+        let (mut b0s, mut w0s, mut w1s) = ([0u32; 8], [0u32; 8], [0u32; 8]);
+        // Interior pixels 1..w-1 eight at a time; the edges and the tail go through the scalar code.
+        let mut x = 1;
+        while x + 8 < w {
+            let gx = _mm256_sub_ps(load8(row, x + 1), load8(row, x - 1));
+            let gy = _mm256_sub_ps(load8(down, x), load8(up, x));
+            let m = _mm256_sqrt_ps(_mm256_add_ps(_mm256_mul_ps(gx, gx), _mm256_mul_ps(gy, gy)));
+            let mut a = atan2(gy, gx);
+            a = select(_mm256_cmp_ps::<_CMP_LT_OQ>(a, zero), _mm256_add_ps(a, range_v), a);
+            let p = _mm256_sub_ps(_mm256_mul_ps(a, inv_w), half);
+            // p >= -0.5: floor(p) is -1 below 0 and the truncation above.
+            let negative = _mm256_castps_si256(_mm256_cmp_ps::<_CMP_LT_OQ>(p, zero));
+            let fl = _mm256_or_si256(_mm256_andnot_si256(negative, _mm256_cvttps_epi32(p)), negative);
+            let frac = _mm256_sub_ps(p, _mm256_cvtepi32_ps(fl));
+            let b0 = _mm256_add_epi32(fl, _mm256_and_si256(negative, bins_v));
+            let total = _mm256_cvttps_epi32(_mm256_add_ps(_mm256_mul_ps(m, scale), half));
+            let w1 = _mm256_cvttps_epi32(_mm256_add_ps(_mm256_mul_ps(frac, _mm256_cvtepi32_ps(total)), half));
+            let w0 = _mm256_sub_epi32(total, w1);
+            // SAFETY: each store writes 32 bytes into a [u32; 8]; unaligned stores need no alignment.
+            unsafe {
+                _mm256_storeu_si256(b0s.as_mut_ptr().cast(), b0);
+                _mm256_storeu_si256(w0s.as_mut_ptr().cast(), w0);
+                _mm256_storeu_si256(w1s.as_mut_ptr().cast(), w1);
+            }
+            for (k, o) in out[x..x + 8].iter_mut().enumerate() {
+                *o = Vote { bin: b0s[k], w0: w0s[k], w1: w1s[k] };
+            }
+            x += 8;
         }
         super::edges_and_tail(img, y, binning, out, x);
     }
@@ -606,6 +717,12 @@ mod tests {
                 row_votes(&img, 1, b, &mut fast).unwrap();
                 row_votes_scalar(&img, 1, b, &mut scalar).unwrap();
                 assert_eq!(fast, scalar);
+                // Where the dispatch picks AVX2, the SSE2 kernel too.
+                #[cfg(target_arch = "x86_64")]
+                {
+                    row_votes_sse2(&img, 1, b, &mut fast).unwrap();
+                    assert_eq!(fast, scalar);
+                }
             }
         }
     }
