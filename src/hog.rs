@@ -322,8 +322,12 @@ fn check_grid(grid_px: usize) -> Result<()> {
 /// Adds `votes` into the zeroed-per-row `row_buf`: pixel x into cell slot x / `grid` (one `stride`
 /// slot per cell).
 fn scatter_votes(votes: &[Vote], bins: u32, stride: usize, grid: usize, row_buf: &mut [u32]) {
-    for (cell, slot) in votes.chunks_exact(grid).zip(row_buf.chunks_exact_mut(stride)) {
-        for v in cell {
+    // Pixel i of every cell, then pixel i + 1 of every cell: consecutive adds go to different
+    // cells, so a pixel does not wait on the store of its neighbour's vote into the same bin (the
+    // order of wrapping adds does not change the sums).
+    for i in 0..grid {
+        for (cell, slot) in votes.chunks_exact(grid).zip(row_buf.chunks_exact_mut(stride)) {
+            let v = &cell[i];
             // Bins come from `Binning::vote`, so both indices are below `bins <= stride`.
             let b0 = v.bin as usize;
             let b1 = if v.bin + 1 == bins { 0 } else { b0 + 1 };
