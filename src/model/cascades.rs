@@ -133,6 +133,27 @@ fn malformed(reason: String) -> Error {
     Error::Malformed { reason }
 }
 
+/// Whether `scale` and the 8-bit weights `q` are the one encoding [`quantise`] gives: scale 0 with
+/// zero weights, or a normal power of two with the largest |weight| in 64..=127 steps (so that a
+/// loaded model writes back the same bytes); the reason if not.
+fn canonical(scale: f32, q: &[u8]) -> std::result::Result<(), String> {
+    let largest = q.iter().map(|&v| (v as i8).unsigned_abs()).max().unwrap_or(0);
+    // +0 only: -0.0 == 0.0, but it would be written back as +0.
+    let ok = if scale.to_bits() == 0 {
+        largest == 0
+    } else {
+        scale.is_normal() && scale > 0.0 && scale.to_bits() & 0x007F_FFFF == 0 && (64..=127).contains(&largest)
+    };
+    if ok {
+        Ok(())
+    } else {
+        Err(format!(
+            "weight scale {scale} with largest step {largest} is not the canonical quantisation (a power of two \
+             with steps up to 64..=127, or 0 with zero weights)"
+        ))
+    }
+}
+
 /// Loads a cascades blob.
 ///
 /// # Errors
@@ -239,20 +260,7 @@ pub fn from_bytes(bytes: &[u8]) -> Result<Cascades> {
                 malformed(format!("rejector {i} of branch {b} needs weights past the {weight_count} stored"))
             })?;
             used += len;
-            // The one encoding `quantise` gives: scale 0 with zero weights, or a normal power of
-            // two with the largest |weight| in 64..=127 steps.
-            let largest = q.iter().map(|&v| (v as i8).unsigned_abs()).max().unwrap_or(0);
-            let canonical = if scale == 0.0 {
-                largest == 0
-            } else {
-                scale.is_normal() && scale > 0.0 && scale.to_bits() & 0x007F_FFFF == 0 && (64..=127).contains(&largest)
-            };
-            if !canonical {
-                return Err(malformed(format!(
-                    "rejector {i} of branch {b}: weight scale {scale} with largest step {largest} is not the canonical \
-                     quantisation (a power of two with steps up to 64..=127, or 0 with zero weights)"
-                )));
-            }
+            canonical(scale, q).map_err(|e| malformed(format!("rejector {i} of branch {b}: {e}")))?;
             let weights = q.iter().map(|&v| f32::from(v as i8) * scale).collect();
             rejectors.push(Rejector { x, y, shape, weights, cut });
         }
@@ -279,8 +287,9 @@ pub fn from_bytes(bytes: &[u8]) -> Result<Cascades> {
     let box_scale = vrfy.finite_f32("verifier box scale")?;
     let scale = vrfy.finite_f32("verifier weight scale")?;
     let count = vrfy.count("verifier weights", Verifier::dims(MAX_BINS))?;
-    let weights: Vec<f32> =
-        vrfy.bytes(count, "verifier weights")?.iter().map(|&b| f32::from(b as i8) * scale).collect();
+    let q = vrfy.bytes(count, "verifier weights")?;
+    canonical(scale, q).map_err(|e| malformed(format!("window verifier: {e}")))?;
+    let weights: Vec<f32> = q.iter().map(|&b| f32::from(b as i8) * scale).collect();
     vrfy.finish()?;
     let bins = model.binning().bins();
     model.with_verifier(Verifier::new(bins, weights, bias, platt, box_scale)?)
@@ -378,6 +387,14 @@ mod tests {
         let mut huge = good.clone();
         huge[20..24].copy_from_slice(&u32::MAX.to_le_bytes());
         assert!(with(huge).is_err());
+        // A scale that is not a power of two, or a step past 127: not what `quantise` writes.
+        let mut odd = good.clone();
+        let scale = f32::from_le_bytes(odd[16..20].try_into().unwrap());
+        odd[16..20].copy_from_slice(&(scale * 3.0).to_le_bytes());
+        assert!(matches!(with(odd), Err(Error::Malformed { .. })));
+        let mut step = good.clone();
+        step[24] = 0x80;
+        assert!(matches!(with(step), Err(Error::Malformed { .. })));
         let mut long = good;
         long.push(0);
         assert!(with(long).is_err());
