@@ -142,11 +142,13 @@ impl IntegralHistogram {
     /// on the grid.
     fn fits(&self, x0: usize, y0: usize, x1: usize, y1: usize) -> bool {
         let s = self.grid;
-        x0 < x1
-            && y0 < y1
-            && x1 <= self.width / s * s
-            && y1 <= self.height / s * s
-            && [x0, y0, x1, y1].iter().all(|v| v % s == 0)
+        let on_grid = if s.is_power_of_two() {
+            // One test for the four: a multiple of a power of two has its low bits clear.
+            (x0 | y0 | x1 | y1) & (s - 1) == 0
+        } else {
+            [x0, y0, x1, y1].iter().all(|v| v % s == 0)
+        };
+        x0 < x1 && y0 < y1 && x1 <= self.width / s * s && y1 <= self.height / s * s && on_grid
     }
 
     fn outside(&self, x: usize, y: usize, width: usize, height: usize) -> Error {
@@ -471,6 +473,9 @@ pub struct BlockShape {
     width_px: usize,
     height_px: usize,
     cells: usize,
+    /// Bit g is set when the shape is on a g px grid ([`BlockShape::on_grid`]), for g < 32:
+    /// computed once, since every block read checks it.
+    grids: u32,
 }
 
 /// The largest block side accepted, in pixels.
@@ -505,7 +510,14 @@ impl BlockShape {
                 expected: "sides of at least one pixel per cell and at most 128 px, area at most 11,600 px",
             });
         }
-        Ok(Self { width_px: w, height_px: h, cells })
+        Ok(Self::with_sides(w, h, cells))
+    }
+
+    /// A shape of valid sides and cells, with its grid bits.
+    fn with_sides(width_px: usize, height_px: usize, cells: usize) -> Self {
+        let mut shape = Self { width_px, height_px, cells, grids: 0 };
+        shape.grids = (1..32).filter(|&g| shape.on_grid_slow(g)).fold(0, |bits, g| bits | 1 << g);
+        shape
     }
 
     /// The 18 shapes of the thesis's parameter space Ψ = W x B x A (sect. 6.3.2).
@@ -519,7 +531,7 @@ impl BlockShape {
                         BlockAspect::Tall => (width_px, 2 * width_px),
                         BlockAspect::Wide => (width_px, width_px / 2),
                     };
-                    BlockShape { width_px: w, height_px: h, cells }
+                    BlockShape::with_sides(w, h, cells)
                 })
             })
         })
@@ -536,6 +548,13 @@ impl BlockShape {
     /// Whether every cell boundary of the block (placed at a multiple of `grid_px`) falls on a
     /// multiple of `grid_px`.
     pub fn on_grid(&self, grid_px: usize) -> bool {
+        if grid_px < 32 {
+            return self.grids >> grid_px & 1 == 1;
+        }
+        self.on_grid_slow(grid_px)
+    }
+
+    fn on_grid_slow(&self, grid_px: usize) -> bool {
         let c = self.cells;
         grid_px > 0
             && (0..=c).all(|j| (j * self.width_px / c) % grid_px == 0 && (j * self.height_px / c) % grid_px == 0)
