@@ -16,6 +16,7 @@ pub mod pyramid;
 pub mod rng;
 pub mod skeleton;
 pub mod torus;
+pub mod track;
 #[cfg(feature = "train")]
 pub mod train;
 pub mod verify;
