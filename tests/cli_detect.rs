@@ -1,9 +1,14 @@
-//! The `detect` verb end to end: an image file in, pose-set JSON and a drawing out, and clear
-//! errors for bad input. Needs the image decoders (`--features train`).
+//! The `detect` and `track` verbs end to end: image files in, pose-set JSON and a drawing out,
+//! and clear errors for bad input. Needs the image decoders (`--features train`).
 #![cfg(all(feature = "train", not(target_arch = "wasm32")))]
 
 use cascade_pose::poseset::PoseSet;
 use std::process::Command;
+
+// Only the golden frame is used here.
+#[allow(dead_code)]
+#[path = "support/frames.rs"]
+mod frames;
 
 fn run(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_cascade-pose")).arg("detect").args(args).output().unwrap()
@@ -56,5 +61,44 @@ fn detect_writes_a_pose_set_for_every_image_and_draws_them() {
         assert!(!out.status.success(), "{args:?} succeeded");
         assert!(String::from_utf8_lossy(&out.stderr).starts_with("cascade-pose: "), "{args:?}");
     }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn track_gives_the_golden_walkers_the_same_ids_in_every_frame() {
+    // The golden frame's two walkers (tests/golden/people.pgm), three times over as three frames.
+    let dir = std::env::temp_dir().join(format!("cascade-track-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (w, h, px) = frames::pgm(frames::PEOPLE_PGM);
+    let png = dir.join("people.png");
+    image::GrayImage::from_raw(w as u32, h as u32, px.to_vec()).unwrap().save(&png).unwrap();
+    let json = dir.join("tracks.json");
+    let model = concat!(env!("CARGO_MANIFEST_DIR"), "/models/cascades-v3.bin");
+    let p = png.to_str().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_cascade-pose"))
+        .args(["track", p, p, p, "--model", model, "--json", json.to_str().unwrap(), "--fps", "10"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let set = PoseSet::from_json(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(set.images.len(), 3);
+    let ids: Vec<Vec<u64>> = set
+        .images
+        .iter()
+        .map(|i| {
+            let mut ids: Vec<u64> = i.people.iter().map(|p| p.extra["id"].as_u64().unwrap()).collect();
+            ids.sort_unstable();
+            ids
+        })
+        .collect();
+    assert_eq!(ids, vec![vec![1, 2]; 3]);
+    assert!(set.images.iter().all(|i| i.extra.contains_key("ms")));
+    // The calibrated tracker is not there yet: a clear error, not a silent fallback.
+    let out = Command::new(env!("CARGO_BIN_EXE_cascade-pose"))
+        .args(["track", p, "--model", model, "--json", json.to_str().unwrap(), "--calibration", "c.json"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("not built yet"));
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -11,10 +11,10 @@
 //! cascade-pose eval --annotations A.json --predictions P.json      AP, detection rate, FP/image, PCK
 //! cascade-pose detect IMAGES... --model FILE --json OUT.json       people and poses in images
 //! cascade-pose detect --from A.json --model FILE --json OUT.json   ... in the images of an annotation file
+//! cascade-pose track FRAMES... --model FILE --json OUT.json        ... over frames, with a stable id each
 //! cascade-pose version
 //! ```
 //!
-//! The tracker verb (`track`) arrives with that stage.
 
 use cascade_pose::pipeline::{FrameOptions, FrameProcessor};
 use std::process::ExitCode;
@@ -82,6 +82,11 @@ pub(crate) const USAGE: &str = "usage:
       --min-height is the smallest person sought (32-192 px, default 96; below 96 the image is
       enlarged) (needs --features train for the image decoders; the model must be trained with
       --background)
+  cascade-pose track [FRAMES...] [--from A.json] --model FILE --json OUT.json [--fps F] [detect's options]
+      the images as consecutive frames (in the order given, at F frames per second, default 25):
+      detect's output with tracking by detection (a Kalman filter per person, greedy IoU matching):
+      every person has an `id`, stable while the track lasts, and the filtered box and smoothed
+      joints (--calibration, the calibrated particle filter, is not built yet) (needs --features train)
   cascade-pose version";
 
 fn main() -> ExitCode {
@@ -91,6 +96,7 @@ fn main() -> ExitCode {
         Some("train") => train(&args[1..]),
         Some("eval") => eval(&args[1..]),
         Some("detect") => detect(&args[1..]),
+        Some("track") => track(&args[1..]),
         Some("version") => {
             println!("cascade-pose {}", cascade_pose::VERSION);
             Ok(())
@@ -124,6 +130,16 @@ fn detect(_: &[String]) -> Result<(), String> {
 #[cfg(feature = "train")]
 fn detect(args: &[String]) -> Result<(), String> {
     detection::detect(args)
+}
+
+#[cfg(not(feature = "train"))]
+fn track(_: &[String]) -> Result<(), String> {
+    detect(&[])
+}
+
+#[cfg(feature = "train")]
+fn track(args: &[String]) -> Result<(), String> {
+    detection::track(args)
 }
 
 #[cfg(feature = "train")]

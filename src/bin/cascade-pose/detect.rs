@@ -1,4 +1,6 @@
-//! `detect`: people and their pose in image files, written as pose-set JSON (and optionally drawn).
+//! `detect`: people and their pose in image files, written as pose-set JSON (and optionally drawn);
+//! `track`: the same over the images as consecutive frames, with tracking by detection
+//! ([`cascade_pose::track::by_detection`]) giving every person an `id`.
 
 use cascade_pose::detect::{DetectOptions, Detector};
 use cascade_pose::image::{GrayImage, RgbaView};
@@ -66,6 +68,33 @@ pub fn detector_option<'a>(
 }
 
 pub fn detect(args: &[String]) -> Result<(), String> {
+    run(args, false)
+}
+
+pub fn track(args: &[String]) -> Result<(), String> {
+    run(args, true)
+}
+
+/// The person of a track, as pose-set JSON: its filtered box, smoothed joints (each with the
+/// track's score as confidence) and its id.
+fn tracked_person(t: &cascade_pose::track::by_detection::Track) -> Person {
+    let mut extra = Map::new();
+    extra.insert("id".into(), json!(t.id));
+    extra.insert("theta_rad".into(), json!(t.theta_rad));
+    extra.insert("mu".into(), json!(t.mu));
+    extra.insert("age".into(), json!(t.age));
+    Person {
+        bbox: Some(t.bbox),
+        score: Some(t.score),
+        joints: t.joints.iter().map(|j| [j[0], j[1], t.score]).collect(),
+        extra,
+    }
+}
+
+fn run(args: &[String], tracking: bool) -> Result<(), String> {
+    use cascade_pose::track::by_detection::{Tracker, TrackerOptions};
+    let verb = if tracking { "track" } else { "detect" };
+    let mut fps = 25.0f64;
     let mut model: Option<PathBuf> = None;
     let mut json_out: Option<PathBuf> = None;
     let mut draw_dir: Option<PathBuf> = None;
@@ -86,16 +115,29 @@ pub fn detect(args: &[String]) -> Result<(), String> {
                     images.push((folder.join(&image.file), image.file));
                 }
             }
+            "--fps" if tracking => {
+                fps = value(a, it.next())?;
+                if !(fps.is_finite() && fps > 0.0) {
+                    return Err("--fps needs a positive number of frames per second".into());
+                }
+            }
+            "--calibration" if tracking => {
+                return Err("track --calibration: the calibrated (particle filter) tracker is not built yet; \
+                            without it, track follows people in the image plane"
+                    .into())
+            }
             flag if detector_option(flag, &mut it, &mut options)? => {}
             flag if flag.starts_with("--") => return Err(format!("unknown option `{flag}`\n{}", crate::USAGE)),
             file => images.push((PathBuf::from(file), file.to_string())),
         }
     }
-    let path = model.ok_or("detect needs --model FILE")?;
-    let json_out = json_out.ok_or("detect needs --json OUT.json")?;
+    let path = model.ok_or(format!("{verb} needs --model FILE"))?;
+    let json_out = json_out.ok_or(format!("{verb} needs --json OUT.json"))?;
     if images.is_empty() {
-        return Err("detect needs at least one image (IMAGES... or --from A.json)".into());
+        return Err(format!("{verb} needs at least one image (IMAGES... or --from A.json)"));
     }
+    let mut tracker = Tracker::new(&TrackerOptions::default()).map_err(|e| e.to_string())?;
+    let mut tracks = Vec::new();
     let bytes = std::fs::read(&path).map_err(|e| format!("{}: {e}", path.display()))?;
     let model = blob::from_bytes(&bytes).map_err(|e| format!("{}: {e}", path.display()))?;
     let mut detector = Detector::new(model, &options).map_err(|e| e.to_string())?;
@@ -105,7 +147,7 @@ pub fn detect(args: &[String]) -> Result<(), String> {
     let mut set = PoseSet::new();
     let mut gray = GrayImage::default();
     let mut found = Vec::with_capacity(options.max_people);
-    for (file, name) in &images {
+    for (frame, (file, name)) in images.iter().enumerate() {
         let decoded = image::open(file).map_err(|e| format!("{}: {e}", file.display()))?;
         let rgba = decoded.to_rgba8();
         let (w, h) = (rgba.width() as usize, rgba.height() as usize);
@@ -127,22 +169,30 @@ pub fn detect(args: &[String]) -> Result<(), String> {
             });
             continue;
         }
+        if tracking {
+            // Frames at `fps`, in the order given.
+            tracker.update(&found, frame as f64 * 1000.0 / fps, &mut tracks).map_err(|e| e.to_string())?;
+        }
         let ms = t.elapsed().as_secs_f64() * 1000.0;
-        let people: Vec<Person> = found
-            .iter()
-            .map(|d| {
-                let mut extra = Map::new();
-                extra.insert("class".into(), json!(d.class));
-                extra.insert("theta_rad".into(), json!(d.theta_rad));
-                extra.insert("mu".into(), json!(d.mu));
-                Person {
-                    bbox: Some(d.bbox),
-                    score: Some(d.score),
-                    joints: d.joints.iter().zip(&d.joint_confidence).map(|(j, &c)| [j[0], j[1], c]).collect(),
-                    extra,
-                }
-            })
-            .collect();
+        let people: Vec<Person> = if tracking {
+            tracks.iter().map(tracked_person).collect()
+        } else {
+            found
+                .iter()
+                .map(|d| {
+                    let mut extra = Map::new();
+                    extra.insert("class".into(), json!(d.class));
+                    extra.insert("theta_rad".into(), json!(d.theta_rad));
+                    extra.insert("mu".into(), json!(d.mu));
+                    Person {
+                        bbox: Some(d.bbox),
+                        score: Some(d.score),
+                        joints: d.joints.iter().zip(&d.joint_confidence).map(|(j, &c)| [j[0], j[1], c]).collect(),
+                        extra,
+                    }
+                })
+                .collect()
+        };
         if let Some(d) = &draw_dir {
             let name = file.file_stem().map_or("image".into(), |s| s.to_string_lossy().to_string());
             draw(&mut decoded.to_rgb8(), &people, &d.join(format!("{name}.png")))?;
