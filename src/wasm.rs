@@ -324,6 +324,23 @@ export interface Pose {
   classScores: Float32Array;
 }
 
+/** One person tracked by `PoseTracker.update`: the filtered box, the smoothed joints (each scored
+ * with the last detection's score) and an `id` kept while the track lasts. */
+export interface Track {
+  id: number;
+  box: [number, number, number, number];
+  score: number;
+  keypoints: Keypoint[];
+  /** Smoothed viewpoint θ, radians. */
+  viewpoint: number;
+  /** The last detection's gait phase µ. */
+  phase: number;
+  /** Box centre velocity, px per second. */
+  velocity: [number, number];
+  /** Frames since the track started. */
+  age: number;
+}
+
 /** Milliseconds of each stage of the last `PoseDetector.detect()`. */
 export interface StageMs {
   gray: number;
@@ -773,8 +790,8 @@ impl PoseDetector {
         Ok(())
     }
 
-    /// Detects in the frame in the input buffer and converts the people for JS.
-    fn detect_input(&mut self) -> Result<JsValue, JsError> {
+    /// Detects in the frame in the input buffer, into `self.found`.
+    fn run_detector(&mut self) -> Result<(), JsError> {
         let t0 = self.clock.now_ms();
         let view = RgbaView::new(&self.rgba, self.size.0, self.size.1).map_err(js_error)?;
         self.gray.set_from_rgba(&view);
@@ -784,6 +801,12 @@ impl PoseDetector {
         self.has_frame = true;
         self.stages =
             JsStageMs { gray, pyramid: s.pyramid, histograms: s.histograms, cascades: s.cascades, peaks: s.peaks };
+        Ok(())
+    }
+
+    /// Detects in the frame in the input buffer and converts the people for JS.
+    fn detect_input(&mut self) -> Result<JsValue, JsError> {
+        self.run_detector()?;
         let poses: Vec<JsPose> = self.found.iter().map(JsPose::from).collect();
         let array = serde_wasm_bindgen::to_value(&poses).map_err(serde_error)?;
         let key = JsValue::from_str("classScores");
@@ -797,5 +820,100 @@ impl PoseDetector {
                 .map_err(|_| JsError::new("detect: could not attach classScores"))?;
         }
         Ok(array)
+    }
+}
+
+/// One tracked person, as `PoseTracker.update` returns them.
+#[derive(Debug, Serialize)]
+#[serde(rename_all = "camelCase")]
+struct JsTrack {
+    id: u64,
+    #[serde(rename = "box")]
+    bbox: [f32; 4],
+    score: f32,
+    keypoints: Vec<JsKeypoint>,
+    viewpoint: f32,
+    phase: f32,
+    velocity: [f32; 2],
+    age: usize,
+}
+
+/// Tracks people over video frames: a `PoseDetector` on each frame and tracking by detection (a
+/// Kalman filter per person on the boxes, `src/track/by_detection.rs`), so that every person keeps
+/// an `id` and their box and skeleton jitter less.
+///
+/// ```text
+/// const t = PoseTracker.fromBytes(modelBytes, {seed: 1, filterCascades: 3});
+/// const tracks = t.update(imageData, performance.now());  // [{id, box, score, keypoints, viewpoint, phase, velocity, age}]
+/// ```
+#[wasm_bindgen]
+pub struct PoseTracker {
+    detector: PoseDetector,
+    tracker: crate::track::by_detection::Tracker,
+    tracks: Vec<crate::track::by_detection::Track>,
+}
+
+#[wasm_bindgen]
+impl PoseTracker {
+    /// `PoseTracker.fromBytes(modelBytes, detectorOptions)`: the options of
+    /// `PoseDetector.fromBytes`, the tracker's own at their defaults (IoU 0.3 to match, 5 missed
+    /// frames before a track ends). Throws as `PoseDetector.fromBytes` does.
+    #[wasm_bindgen(js_name = fromBytes)]
+    pub fn from_bytes(model: &[u8], options: Option<JsDetectorOptions>) -> Result<PoseTracker, JsError> {
+        let detector = PoseDetector::new(model, options)?;
+        let options = crate::track::by_detection::TrackerOptions::default();
+        let tracker = crate::track::by_detection::Tracker::new(&options).map_err(js_error)?;
+        Ok(Self { detector, tracker, tracks: Vec::with_capacity(options.max_tracks) })
+    }
+
+    /// Detects in `frame` (as `PoseDetector.detect`), advances the tracks to `timestampMs` (any
+    /// monotonic clock in ms, e.g. `performance.now()` or a video's `currentTime * 1000`) and
+    /// returns the people matched in this frame, oldest track first. Throws for a bad frame, a
+    /// timestamp that is not finite or earlier than the last one; the tracks are then unchanged.
+    #[wasm_bindgen(unchecked_return_type = "Track[]")]
+    pub fn update(&mut self, frame: JsFrame, timestamp_ms: f64) -> Result<JsValue, JsError> {
+        if !timestamp_ms.is_finite() {
+            return Err(JsError::new(&format!("update: timestampMs = {timestamp_ms} must be finite milliseconds")));
+        }
+        self.detector.copy_frame(frame.as_ref())?;
+        self.detector.run_detector()?;
+        self.tracker.update(&self.detector.found, timestamp_ms, &mut self.tracks).map_err(js_error)?;
+        let tracks: Vec<JsTrack> = self
+            .tracks
+            .iter()
+            .map(|t| JsTrack {
+                id: t.id,
+                bbox: t.bbox,
+                score: t.score,
+                keypoints: (0..JOINT_NAMES.len())
+                    .map(|j| JsKeypoint { name: JOINT_NAMES[j], x: t.joints[j][0], y: t.joints[j][1], score: t.score })
+                    .collect(),
+                viewpoint: t.theta_rad,
+                phase: t.mu,
+                velocity: t.velocity_px_s,
+                age: t.age,
+            })
+            .collect();
+        serde_wasm_bindgen::to_value(&tracks).map_err(serde_error)
+    }
+
+    /// Forgets every track (and the detector's last frame); ids keep counting up. Call it on a
+    /// change of source.
+    pub fn reset(&mut self) {
+        self.tracker.reset();
+        self.tracks.clear();
+        self.detector.reset();
+    }
+
+    /// Milliseconds the last `update()` spent detecting (as `PoseDetector.lastMs`).
+    #[wasm_bindgen(getter, js_name = lastMs)]
+    pub fn last_ms(&self) -> f64 {
+        self.detector.last_ms()
+    }
+
+    /// Tracks alive, matched or coasting through missed frames.
+    #[wasm_bindgen(getter, js_name = trackCount)]
+    pub fn track_count(&self) -> usize {
+        self.tracker.len()
     }
 }

@@ -249,3 +249,38 @@ fn the_pose_detector_reads_frame_objects_and_reports_class_scores_and_saliency()
     let poses: Array = d.detect(Some(frame.unchecked_into())).unwrap().dyn_into().unwrap();
     assert_eq!(poses.length(), 2);
 }
+
+/// `PoseTracker`: the golden walkers keep ids 1 and 2 over frames; bad timestamps throw and
+/// change no track; `reset()` forgets them and ids keep counting.
+#[wasm_bindgen_test]
+fn the_pose_tracker_keeps_the_golden_walkers_ids_over_frames() {
+    use cascade_pose::wasm::PoseTracker;
+    use js_sys::{Array, Object, Reflect, Uint8ClampedArray};
+    let get = |o: &JsValue, k: &str| Reflect::get(o, &k.into()).unwrap();
+    let (w, h, px) = frames::pgm(frames::PEOPLE_PGM);
+    let rgba: Vec<u8> = px.iter().flat_map(|&v| [v, v, v, 255]).collect();
+    let frame = Object::new();
+    Reflect::set(&frame, &"data".into(), &Uint8ClampedArray::from(&rgba[..])).unwrap();
+    Reflect::set(&frame, &"width".into(), &(w as u32).into()).unwrap();
+    Reflect::set(&frame, &"height".into(), &(h as u32).into()).unwrap();
+    let mut t = PoseTracker::from_bytes(include_bytes!("../models/cascades-v3.bin"), None).unwrap();
+    let ids = |tracks: &Array| {
+        let mut ids: Vec<u32> = tracks.iter().map(|p| get(&p, "id").as_f64().unwrap() as u32).collect();
+        ids.sort_unstable();
+        ids
+    };
+    for (k, ms) in [0.0, 40.0, 80.0].into_iter().enumerate() {
+        let tracks: Array = t.update(frame.clone().unchecked_into(), ms).unwrap().dyn_into().unwrap();
+        assert_eq!(ids(&tracks), [1, 2], "frame {k}");
+        let first = tracks.get(0);
+        assert_eq!(Array::from(&get(&first, "keypoints")).length(), 13);
+        assert_eq!(get(&first, "age").as_f64(), Some(k as f64 + 1.0));
+    }
+    assert!(t.update(frame.clone().unchecked_into(), 10.0).is_err(), "time went back");
+    assert!(t.update(frame.clone().unchecked_into(), f64::NAN).is_err());
+    assert_eq!(t.track_count(), 2);
+    t.reset();
+    assert_eq!(t.track_count(), 0);
+    let tracks: Array = t.update(frame.unchecked_into(), 0.0).unwrap().dyn_into().unwrap();
+    assert_eq!(ids(&tracks), [3, 4]);
+}
