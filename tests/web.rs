@@ -170,6 +170,19 @@ fn the_pose_detector_returns_named_keypoints_and_rejects_bad_input() {
 #[path = "support/frames.rs"]
 mod frames;
 
+/// The golden frame as a page passes an `ImageData`: `{data: Uint8ClampedArray, width, height}`,
+/// with its width and height.
+fn golden_frame_object() -> (js_sys::Object, usize, usize) {
+    use js_sys::{Object, Reflect, Uint8ClampedArray};
+    let (w, h, px) = frames::pgm(frames::PEOPLE_PGM);
+    let rgba: Vec<u8> = px.iter().flat_map(|&v| [v, v, v, 255]).collect();
+    let frame = Object::new();
+    Reflect::set(&frame, &"data".into(), &Uint8ClampedArray::from(&rgba[..])).unwrap();
+    Reflect::set(&frame, &"width".into(), &(w as u32).into()).unwrap();
+    Reflect::set(&frame, &"height".into(), &(h as u32).into()).unwrap();
+    (frame, w, h)
+}
+
 /// The detectors find, in the browser, the same people as natively: the detections on the golden
 /// frame equal the files `tests/detect_golden.rs` checks (stored and on-line cascades; v3 with its
 /// window verifier, v2 without).
@@ -198,12 +211,7 @@ fn the_pose_detector_reads_frame_objects_and_reports_class_scores_and_saliency()
     use cascade_pose::wasm::PoseDetector;
     use js_sys::{Array, Float32Array, Object, Reflect, Uint8ClampedArray};
     let get = |o: &JsValue, k: &str| Reflect::get(o, &k.into()).unwrap();
-    let (w, h, px) = frames::pgm(frames::PEOPLE_PGM);
-    let rgba: Vec<u8> = px.iter().flat_map(|&v| [v, v, v, 255]).collect();
-    let frame = Object::new();
-    Reflect::set(&frame, &"data".into(), &Uint8ClampedArray::from(&rgba[..])).unwrap();
-    Reflect::set(&frame, &"width".into(), &(w as u32).into()).unwrap();
-    Reflect::set(&frame, &"height".into(), &(h as u32).into()).unwrap();
+    let (frame, w, h) = golden_frame_object();
     let mut d = PoseDetector::from_bytes(include_bytes!("../models/cascades-v3.bin"), None).unwrap();
     assert_eq!(get(&d.saliency().unwrap(), "width").as_f64(), Some(0.0), "no frame yet");
     let poses: Array = d.detect(Some(frame.clone().unchecked_into())).unwrap().dyn_into().unwrap();
@@ -255,14 +263,9 @@ fn the_pose_detector_reads_frame_objects_and_reports_class_scores_and_saliency()
 #[wasm_bindgen_test]
 fn the_pose_tracker_keeps_the_golden_walkers_ids_over_frames() {
     use cascade_pose::wasm::PoseTracker;
-    use js_sys::{Array, Object, Reflect, Uint8ClampedArray};
+    use js_sys::{Array, Reflect};
     let get = |o: &JsValue, k: &str| Reflect::get(o, &k.into()).unwrap();
-    let (w, h, px) = frames::pgm(frames::PEOPLE_PGM);
-    let rgba: Vec<u8> = px.iter().flat_map(|&v| [v, v, v, 255]).collect();
-    let frame = Object::new();
-    Reflect::set(&frame, &"data".into(), &Uint8ClampedArray::from(&rgba[..])).unwrap();
-    Reflect::set(&frame, &"width".into(), &(w as u32).into()).unwrap();
-    Reflect::set(&frame, &"height".into(), &(h as u32).into()).unwrap();
+    let (frame, _, _) = golden_frame_object();
     let mut t = PoseTracker::from_bytes(include_bytes!("../models/cascades-v3.bin"), None).unwrap();
     let ids = |tracks: &Array| {
         let mut ids: Vec<u32> = tracks.iter().map(|p| get(&p, "id").as_f64().unwrap() as u32).collect();
