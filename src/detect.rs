@@ -143,8 +143,6 @@ pub struct Detector {
     votes: Vec<u32>,
     /// One block of the window verifier.
     verify_buf: Vec<f32>,
-    /// Person height over body box height (the verifier's box scale; 1 without one).
-    box_scale: f32,
     /// Windows classified in the last frame, and of those how many got past the filter.
     pub windows: (usize, usize),
     /// Rejector evaluations (blocks read) in the last frame: the scan's and the refinement's.
@@ -218,7 +216,6 @@ impl Detector {
         let model_classes = model.classes().len();
         Ok(Self {
             verify_buf: vec![0.0; Verifier::block_len(model.binning().bins())],
-            box_scale: model.verifier().map_or(1.0, Verifier::box_scale),
             model,
             options: o,
             pyramid: Pyramid::new(spec),
@@ -437,8 +434,9 @@ impl Detector {
         let stride = self.options.stride_px;
         // Verification first (crate::verify): each candidate's score becomes sqrt(saliency · p),
         // and those under half of min_score go before the refinement, which is what costs. The
-        // template is sharp in position: a half-stride move can double a score (the left walker
-        // of the golden frame goes from under 0.1 to 0.23), so the margin is wide.
+        // template is sharp in position: a half-stride move can raise a score by more than a
+        // third (the golden frame's left walker goes from under 0.15 to 0.21), so the margin is
+        // wide.
         if let Some(v) = self.model.verifier() {
             for c in &mut self.candidates {
                 let m = v.margin(&self.hists[c.level], (c.x, c.y), &mut self.verify_buf)?;
@@ -507,7 +505,7 @@ impl Detector {
             let border = self.options.border_px as f32;
             let mut joints = self.model.mean_pose_2d(votes).unwrap_or([[0.0; 2]; JOINT_COUNT]);
             // About the body box's centre, by the verifier's box scale.
-            let (cx, cy, k) = (BODY_CENTRE_X, (BODY_TOP_Y + BODY_BOTTOM_Y) / 2.0, self.box_scale);
+            let (cx, cy, k) = (BODY_CENTRE_X, (BODY_TOP_Y + BODY_BOTTOM_Y) / 2.0, self.box_scale());
             for j in &mut joints {
                 if k != 1.0 {
                     *j = [cx + (j[0] - cx) * k, cy + (j[1] - cy) * k];
@@ -568,10 +566,16 @@ impl Detector {
         Ok(())
     }
 
+    /// Person height over body box height: the verifier's box scale, 1 without one.
+    fn box_scale(&self) -> f32 {
+        self.model.verifier().map_or(1.0, Verifier::box_scale)
+    }
+
     /// The body box of a window in frame pixels.
     fn body_box(&self, c: &Candidate) -> [f32; 4] {
         let (sx, sy) = self.level_scale(c.level);
-        let (half_width, half_height) = (BODY_HEIGHT_PX / 4.0 * self.box_scale, BODY_HEIGHT_PX / 2.0 * self.box_scale);
+        let k = self.box_scale();
+        let (half_width, half_height) = (BODY_HEIGHT_PX / 4.0 * k, BODY_HEIGHT_PX / 2.0 * k);
         let cy = (BODY_TOP_Y + BODY_BOTTOM_Y) / 2.0;
         let b = self.options.border_px as f32;
         [

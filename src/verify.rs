@@ -89,6 +89,14 @@ impl Verifier {
         Ok(Self { bins, weights, bias, platt, box_scale })
     }
 
+    /// The same verifier with another box scale.
+    ///
+    /// # Errors
+    /// [`Error::Malformed`] for a box scale outside [0.5, 2].
+    pub fn with_box_scale(self, box_scale: f32) -> Result<Self> {
+        Self::new(self.bins, self.weights, self.bias, self.platt, box_scale)
+    }
+
     /// Orientation bins of the histograms it reads.
     pub fn bins(&self) -> usize {
         self.bins
@@ -206,6 +214,10 @@ mod tests {
         assert!(Verifier::new(bins, ok(), 0.0, (1.0, 0.0), 3.0).is_err());
         assert!(Verifier::new(0, vec![], 0.0, (1.0, 0.0), 1.0).is_err());
         let v = Verifier::new(bins, ok(), 0.0, (1.0, 0.0), 1.0).unwrap();
+        // Another box scale keeps the template, and is checked like the first.
+        let grown = v.clone().with_box_scale(1.25).unwrap();
+        assert_eq!((grown.box_scale(), grown.weights(), grown.platt()), (1.25, v.weights(), v.platt()));
+        assert!(v.clone().with_box_scale(3.0).is_err());
         let h = hist(1);
         let mut buf = vec![0.0; Verifier::block_len(bins)];
         assert!(v.margin(&h, (0, 0), &mut buf).is_ok());

@@ -869,12 +869,11 @@ impl PoseTracker {
     /// Detects in `frame` (as `PoseDetector.detect`), advances the tracks to `timestampMs` (any
     /// monotonic clock in ms, e.g. `performance.now()` or a video's `currentTime * 1000`) and
     /// returns the people matched in this frame, oldest track first. Throws for a bad frame, a
-    /// timestamp that is not finite or earlier than the last one; the tracks are then unchanged.
+    /// timestamp that is not finite or earlier than the last one (checked before detecting); the
+    /// tracks are then unchanged.
     #[wasm_bindgen(unchecked_return_type = "Track[]")]
     pub fn update(&mut self, frame: JsFrame, timestamp_ms: f64) -> Result<JsValue, JsError> {
-        if !timestamp_ms.is_finite() {
-            return Err(JsError::new(&format!("update: timestampMs = {timestamp_ms} must be finite milliseconds")));
-        }
+        self.tracker.check_timestamp(timestamp_ms).map_err(js_error)?;
         self.detector.copy_frame(frame.as_ref())?;
         self.detector.run_detector()?;
         self.tracker.update(&self.detector.found, timestamp_ms, &mut self.tracks).map_err(js_error)?;

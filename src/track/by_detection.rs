@@ -62,8 +62,6 @@ pub struct Track {
     pub velocity_px_s: [f32; 2],
     /// Frames since the track started.
     pub age: usize,
-    /// Frames since it was last matched (0: matched in this frame).
-    pub missed: usize,
 }
 
 /// One axis of the constant-velocity filter: value, rate per ms and their covariance.
@@ -199,13 +197,7 @@ impl Tracker {
     /// # Allocations
     /// None once it has seen as many detections in a frame (and tracks) as now.
     pub fn update(&mut self, detections: &[Detection], timestamp_ms: f64, out: &mut Vec<Track>) -> Result<()> {
-        if !timestamp_ms.is_finite() || self.last_ms.is_some_and(|t| timestamp_ms < t) {
-            return Err(Error::InvalidOption {
-                name: "timestamp_ms",
-                value: timestamp_ms.to_string(),
-                expected: "finite milliseconds, not earlier than the last frame's",
-            });
-        }
+        self.check_timestamp(timestamp_ms)?;
         if let Some(d) = detections.iter().find(|d| !d.bbox.iter().all(|v| v.is_finite()) || d.bbox[3] <= d.bbox[1]) {
             return Err(Error::InvalidOption {
                 name: "detection box",
@@ -319,7 +311,22 @@ impl Tracker {
                 mu: t.mu,
                 velocity_px_s: [(t.axes[0].v * 1000.0) as f32, (t.axes[1].v * 1000.0) as f32],
                 age: t.age,
-                missed: t.missed,
+            });
+        }
+        Ok(())
+    }
+
+    /// Whether `update` would take a frame at `timestamp_ms` (finite, not earlier than the last
+    /// frame's), so that a caller can check before doing the frame's work.
+    ///
+    /// # Errors
+    /// [`Error::InvalidOption`] for a timestamp `update` rejects.
+    pub fn check_timestamp(&self, timestamp_ms: f64) -> Result<()> {
+        if !timestamp_ms.is_finite() || self.last_ms.is_some_and(|t| timestamp_ms < t) {
+            return Err(Error::InvalidOption {
+                name: "timestamp_ms",
+                value: timestamp_ms.to_string(),
+                expected: "finite milliseconds, not earlier than the last frame's",
             });
         }
         Ok(())

@@ -136,7 +136,8 @@ pub struct VerifierOptions {
 
 impl Default for VerifierOptions {
     /// C = 0.1: on held-out TUD, AP@0.5 0.76 against 0.72 with Dalal and Triggs' 0.01 (4 mining
-    /// passes each, `models/README.md`).
+    /// passes each), a weak preference: six runs of nearly this recipe spread over 0.69-0.76
+    /// (`models/README.md`).
     fn default() -> Self {
         Self { c: 0.1, seed: 1 }
     }

@@ -12,7 +12,6 @@ use cascade_pose::train::datasets::Split;
 use cascade_pose::train::hard_negatives::{false_positives, load_gray, mine_around, MiningOptions};
 use cascade_pose::train::rejectors::LabelledCrops;
 use cascade_pose::train::verifier::{self, VerifierOptions, Windows};
-use cascade_pose::verify::Verifier;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -134,7 +133,7 @@ pub fn train_verifier(args: &[String]) -> Result<(), String> {
         }
         windows.push_crops(&mined, false, &template, threads).map_err(|e| e.to_string())?;
         let (v, report) = verifier::train(&windows, bins, &options).map_err(|e| e.to_string())?;
-        let v = Verifier::new(bins, v.weights().to_vec(), v.bias(), v.platt(), scale0).map_err(|e| e.to_string())?;
+        let v = v.with_box_scale(scale0).map_err(|e| e.to_string())?;
         current = cascades.clone().with_verifier(v.clone()).map_err(|e| e.to_string())?;
         let fp = false_positives(&current, &test_images, &DetectOptions::default()).map_err(|e| e.to_string())?;
         println!(
@@ -154,11 +153,11 @@ pub fn train_verifier(args: &[String]) -> Result<(), String> {
     // The box scale of the verified detector (its windows are not the cascades').
     let unscaled = cascades
         .clone()
-        .with_verifier(Verifier::new(bins, v.weights().to_vec(), v.bias(), v.platt(), 1.0).map_err(|e| e.to_string())?)
+        .with_verifier(v.clone().with_box_scale(1.0).map_err(|e| e.to_string())?)
         .map_err(|e| e.to_string())?;
     let found = detections(&unscaled, &photos)?;
     let scale = verifier::box_scale(&found, &boxes).unwrap_or(1.0);
-    let v = Verifier::new(bins, v.weights().to_vec(), v.bias(), v.platt(), scale).map_err(|e| e.to_string())?;
+    let v = v.with_box_scale(scale).map_err(|e| e.to_string())?;
     let model = cascades.with_verifier(v).map_err(|e| e.to_string())?;
     let found = detections(&model, &photos)?;
     println!(
