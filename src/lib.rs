@@ -13,6 +13,7 @@ pub mod model;
 pub mod pipeline;
 pub mod poseset;
 pub mod pyramid;
+pub mod regress;
 pub mod rng;
 pub mod skeleton;
 pub mod torus;

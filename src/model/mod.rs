@@ -46,6 +46,7 @@
 //! Nothing in this module panics on any input.
 
 pub mod cascades;
+pub mod torus;
 
 use crate::error::{Error, Result};
 

@@ -4,3 +4,4 @@
 //! regressors.
 
 pub mod by_detection;
+pub mod torus_model;
