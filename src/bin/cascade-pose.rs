@@ -6,6 +6,7 @@
 //! cascade-pose train data --out DIR [--seed N] [--data DIR] ...   the training crops (--features train)
 //! cascade-pose train cascades --out FILE [--seed N] ...            the pose classifier (--features train)
 //! cascade-pose train verifier --cascades IN --out FILE ...         its window verifier (--features train)
+//! cascade-pose train torus --out FILE [--data DIR] ...             the tracker's torus model (--features train)
 //! cascade-pose eval classes --model FILE [--data DIR] ...          its accuracy on held-out crops
 //! cascade-pose eval sets --out DIR [--data DIR]                    held-out annotation files (pose-set JSON)
 //! cascade-pose eval --annotations A.json --predictions P.json      AP, detection rate, FP/image, PCK
@@ -56,6 +57,12 @@ pub(crate) const USAGE: &str = "usage:
       (and K jittered copies of each, default 0: scaled up to 1.1 times either way, moved up to 4 px) against its background windows and the detector's false detections on the INRIA training
       backgrounds and the TUD training photos, mined again after each of PASSES (default 4) retrainings;
       prints false positives per held-out background image after each (needs --features train)
+  cascade-pose train torus --out FILE [--data DIR] [--views V (8)] [--phases P (100)] [--pose-views V (16)] [--pose-phases P (50)]
+                           [--landmarks A,B,C (20,24,20)]
+      the tracker's torus model (thesis sect. 5.2): the mean walking cycle of the mocap walks rendered
+      from V level views, each silhouette cut into A + B + C contour landmarks, and RVM regressors from
+      the pose-viewpoint torus to every view's landmarks and 2D joints and to the oriented 3D pose;
+      prints each regressor's kernel width, relevance vectors and held-out error (needs --features train)
   cascade-pose eval classes (--model FILE | --train) [--baselines] [--trees N] [--data DIR]
                             [--data-seed N] [--renders-per-class K] [--keeps 10,50,100,400]
                             [--counts 1,10,100,1000] [--seed N]
@@ -158,7 +165,8 @@ fn train(args: &[String]) -> Result<(), String> {
         Some("data") => train_data(&args[1..]),
         Some("cascades") => classifier::train_cascades(&args[1..]),
         Some("verifier") => verifier::train_verifier(&args[1..]),
-        Some(other) => Err(format!("unknown training verb `{other}` (known: data, cascades, verifier)")),
+        Some("torus") => torus::train_torus(&args[1..]),
+        Some(other) => Err(format!("unknown training verb `{other}` (known: data, cascades, verifier, torus)")),
         None => Err(USAGE.to_string()),
     }
 }
@@ -205,6 +213,10 @@ mod classifier;
 #[cfg(feature = "train")]
 #[path = "cascade-pose/verifier.rs"]
 mod verifier;
+
+#[cfg(feature = "train")]
+#[path = "cascade-pose/torus.rs"]
+mod torus;
 
 #[cfg(feature = "train")]
 fn train_data(args: &[String]) -> Result<(), String> {

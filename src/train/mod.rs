@@ -54,9 +54,11 @@ pub mod pose_fit;
 pub mod psh;
 pub mod rejectors;
 pub mod render;
+pub mod rvm;
 pub mod scoring;
 pub mod sheets;
 pub mod svm;
+pub mod torus_regressors;
 pub mod verifier;
 
 pub use crate::rng;
