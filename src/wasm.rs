@@ -331,6 +331,8 @@ export interface Track {
   box: [number, number, number, number];
   score: number;
   keypoints: Keypoint[];
+  /** The smoothed 3D pose, as `Pose.keypoints3D`. */
+  keypoints3D: Keypoint3D[];
   /** Smoothed viewpoint θ, radians. */
   viewpoint: number;
   /** The last detection's gait phase µ. */
@@ -832,6 +834,7 @@ struct JsTrack {
     bbox: [f32; 4],
     score: f32,
     keypoints: Vec<JsKeypoint>,
+    keypoints3_d: Vec<JsKeypoint3d>,
     viewpoint: f32,
     phase: f32,
     velocity: [f32; 2],
@@ -886,6 +889,12 @@ impl PoseTracker {
                 score: t.score,
                 keypoints: (0..JOINT_NAMES.len())
                     .map(|j| JsKeypoint { name: JOINT_NAMES[j], x: t.joints[j][0], y: t.joints[j][1], score: t.score })
+                    .collect(),
+                keypoints3_d: (0..JOINT_NAMES.len())
+                    .map(|j| {
+                        let [x, y, z] = t.joints_3d[j];
+                        JsKeypoint3d { name: JOINT_NAMES[j], x, y, z }
+                    })
                     .collect(),
                 viewpoint: t.theta_rad,
                 phase: t.mu,

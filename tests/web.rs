@@ -277,6 +277,7 @@ fn the_pose_tracker_keeps_the_golden_walkers_ids_over_frames() {
         assert_eq!(ids(&tracks), [1, 2], "frame {k}");
         let first = tracks.get(0);
         assert_eq!(Array::from(&get(&first, "keypoints")).length(), 13);
+        assert_eq!(Array::from(&get(&first, "keypoints3D")).length(), 13);
         assert_eq!(get(&first, "age").as_f64(), Some(k as f64 + 1.0));
     }
     assert!(t.update(frame.clone().unchecked_into(), 10.0).is_err(), "time went back");

@@ -9,11 +9,13 @@
 //!   highest first, at least `min_iou`; a detection left over starts a track, a track left over
 //!   coasts on its prediction and is dropped after `max_missed` frames without a match.
 //! - **Pose**: joints as offsets from the box centre in box heights, averaged exponentially
-//!   (`joint_smoothing` of the old estimate kept each frame); the viewpoint θ averaged on the
-//!   circle the same way, the phase µ taken from the latest detection.
+//!   (`joint_smoothing` of the old estimate kept each frame); the body-centred 3D joints averaged
+//!   the same way, the viewpoint θ on the circle the same way, the phase µ taken from the latest
+//!   detection.
 //!
 //! Ids are 1, 2, 3, ... in order of birth, so a seeded detector gives the same tracks every run.
 
+use crate::cascade::Pose3d;
 use crate::detect::{iou, Detection};
 use crate::error::{Error, Result};
 use crate::skeleton::{Pose2d, JOINT_COUNT};
@@ -52,6 +54,8 @@ pub struct Track {
     pub bbox: [f32; 4],
     /// The smoothed joints, frame pixels.
     pub joints: Pose2d,
+    /// The smoothed 3D joints, body-centred metres as the detections' (Z up, facing +Y at θ = 0).
+    pub joints_3d: Pose3d,
     /// The latest matched detection's score.
     pub score: f32,
     /// The smoothed viewpoint θ, radians in (-π, π].
@@ -107,6 +111,7 @@ struct State {
     aspect: f32,
     /// Joints as offsets from the box centre, in box heights.
     relative: Pose2d,
+    pose_3d: Pose3d,
     theta: (f32, f32),
     score: f32,
     mu: f32,
@@ -250,6 +255,9 @@ impl Tracker {
             for (old, new) in t.relative.iter_mut().zip(&relative) {
                 *old = [keep * old[0] + (1.0 - keep) * new[0], keep * old[1] + (1.0 - keep) * new[1]];
             }
+            for (old, new) in t.pose_3d.iter_mut().zip(&d.joints_3d) {
+                *old = std::array::from_fn(|i| keep * old[i] + (1.0 - keep) * new[i]);
+            }
             let (s, c) = d.theta_rad.sin_cos();
             t.theta = (keep * t.theta.0 + (1.0 - keep) * s, keep * t.theta.1 + (1.0 - keep) * c);
             (t.score, t.mu, t.missed) = (d.score, d.mu, 0);
@@ -286,6 +294,7 @@ impl Tracker {
                 axes: [Axis::new(z[0], sd, rate_sd), Axis::new(z[1], sd, rate_sd), Axis::new(z[2], sd, rate_sd)],
                 aspect,
                 relative,
+                pose_3d: d.joints_3d,
                 theta: (s, c),
                 score: d.score,
                 mu: d.mu,
@@ -306,6 +315,7 @@ impl Tracker {
                 id: t.id,
                 bbox: b,
                 joints,
+                joints_3d: t.pose_3d,
                 score: t.score,
                 theta_rad: t.theta.0.atan2(t.theta.1),
                 mu: t.mu,
@@ -477,5 +487,21 @@ mod tests {
         let mut out = Vec::new();
         tracker.update(&many, 0.0, &mut out).unwrap();
         assert_eq!((tracker.len(), out.len()), (3, 3));
+    }
+
+    #[test]
+    fn the_3d_pose_is_smoothed_like_the_joints() {
+        let mut tracker = Tracker::new(&TrackerOptions { joint_smoothing: 0.25, ..TrackerOptions::default() }).unwrap();
+        let mut out = Vec::new();
+        let mut d = det(100.0, 100.0, 80.0, 0.0);
+        d.joints_3d = [[0.0, 0.0, 1.0]; JOINT_COUNT];
+        tracker.update(&[d.clone()], 0.0, &mut out).unwrap();
+        assert_eq!(out[0].joints_3d, d.joints_3d, "a new track starts from its detection's pose");
+        d.joints_3d = [[0.4, -0.8, 2.0]; JOINT_COUNT];
+        tracker.update(&[d], 40.0, &mut out).unwrap();
+        // A quarter of the old, three quarters of the new.
+        for j in out[0].joints_3d {
+            assert!(j.iter().zip([0.3, -0.6, 1.75]).all(|(a, b)| (a - b).abs() < 1e-6), "{j:?}");
+        }
     }
 }
