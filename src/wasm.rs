@@ -925,3 +925,102 @@ impl PoseTracker {
         self.tracker.len()
     }
 }
+
+#[wasm_bindgen]
+impl PoseTracker {
+    /// Milliseconds of each stage of the last `update()`'s detection, as `PoseDetector.stageMs()`.
+    #[wasm_bindgen(js_name = stageMs, unchecked_return_type = "StageMs")]
+    pub fn stage_ms(&self) -> Result<JsValue, JsError> {
+        self.detector.stage_ms()
+    }
+
+    /// The last `update()`'s saliency map, as `PoseDetector.saliency()`.
+    #[wasm_bindgen(unchecked_return_type = "SaliencyMap")]
+    pub fn saliency(&self) -> Result<JsValue, JsError> {
+        self.detector.saliency()
+    }
+
+    /// The model's pose classes, as `PoseDetector.classes()`.
+    #[wasm_bindgen(unchecked_return_type = "PoseClasses")]
+    pub fn classes(&self) -> Result<JsValue, JsError> {
+        self.detector.classes()
+    }
+}
+
+/// A scene's calibration (`src/geometry/calibration.rs`): the JSON document of ground pairs,
+/// optional head pairs and vertical segments, validated by the core into the ground homography
+/// H_g, v_Z and the horizon.
+///
+/// ```text
+/// const c = Calibration.fromJson(text);  // throws the core's message for an invalid document
+/// c.horizon;                             // Float64Array [a, b, c]: a x + b y + c = 0 in pixels
+/// c.groundToImage(2, 3.5);               // Float64Array [x, y] (undefined on the horizon)
+/// ```
+#[wasm_bindgen]
+pub struct Calibration {
+    core: crate::geometry::calibration::Calibration,
+}
+
+#[wasm_bindgen]
+impl Calibration {
+    /// Reads and validates a calibration document (version 1). Throws the core's message naming
+    /// what is wrong: not the document's JSON, unknown fields, another version, fewer than 4 ground
+    /// pairs or pairs that fix no homography, head pairs without a positive `head_height_m`,
+    /// verticals that do not meet.
+    #[wasm_bindgen(js_name = fromJson)]
+    pub fn from_json(text: &str) -> Result<Calibration, JsError> {
+        Ok(Self { core: crate::geometry::calibration::Calibration::from_json(text).map_err(js_error)? })
+    }
+
+    /// The image size the calibration was made for, px.
+    #[wasm_bindgen(getter)]
+    pub fn width(&self) -> u32 {
+        self.core.doc().image.width
+    }
+
+    /// The image height, px.
+    #[wasm_bindgen(getter)]
+    pub fn height(&self) -> u32 {
+        self.core.doc().image.height
+    }
+
+    /// The horizon `[a, b, c]`, `a x + b y + c = 0` for its pixels, `(a, b)` of unit length.
+    #[wasm_bindgen(getter)]
+    pub fn horizon(&self) -> Vec<f64> {
+        self.core.horizon().to_array().to_vec()
+    }
+
+    /// The vertical vanishing point v_Z, homogeneous `[x, y, w]` (`w` near 0 for verticals that
+    /// stay parallel in the image), or `undefined` when neither verticals nor head pairs fix it.
+    #[wasm_bindgen(getter, js_name = verticalVanishingPoint)]
+    pub fn vertical_vanishing_point(&self) -> Option<Vec<f64>> {
+        self.core.vertical_vanishing_point().map(|v| v.to_array().to_vec())
+    }
+
+    /// Whether the document has a head plane (head pairs and `head_height_m`).
+    #[wasm_bindgen(getter, js_name = hasHeadPlane)]
+    pub fn has_head_plane(&self) -> bool {
+        self.core.head().is_some()
+    }
+
+    /// The image pixel `[x, y]` of ground point (X, Y) metres through H_g, or `undefined` for a
+    /// point that maps to infinity (on the horizon). A point behind the camera maps to the far
+    /// side of the horizon from the ground pairs' pixels.
+    #[wasm_bindgen(js_name = groundToImage)]
+    pub fn ground_to_image(&self, x_m: f64, y_m: f64) -> Option<Vec<f64>> {
+        self.core.ground().apply([x_m, y_m]).map(|p| p.to_vec())
+    }
+
+    /// The image pixel `[x, y]` of the head of a person standing at ground point (X, Y) metres,
+    /// through H_h; `undefined` without a head plane or for a point that maps to infinity.
+    #[wasm_bindgen(js_name = headToImage)]
+    pub fn head_to_image(&self, x_m: f64, y_m: f64) -> Option<Vec<f64>> {
+        self.core.feet_and_head([x_m, y_m]).and_then(|(_, head)| head).map(|p| p.to_vec())
+    }
+
+    /// The document as pretty-printed JSON (what `fromJson` reads back to the same calibration).
+    #[wasm_bindgen(js_name = toJson)]
+    pub fn to_json(&self) -> String {
+        self.core.to_json()
+    }
+}

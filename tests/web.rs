@@ -288,3 +288,40 @@ fn the_pose_tracker_keeps_the_golden_walkers_ids_over_frames() {
     let tracks: Array = t.update(frame.unchecked_into(), 0.0).unwrap().dyn_into().unwrap();
     assert_eq!(ids(&tracks), [3, 4]);
 }
+
+/// `Calibration`: a document of four ground pairs (a 4 x 10 m rectangle seen as a trapezoid whose
+/// sides meet at (320, 140)) gives the horizon y = 140 and maps its world points back to their
+/// pixels; three pairs throw the core's message.
+#[wasm_bindgen_test]
+fn the_calibration_binding_validates_documents_through_the_core() {
+    use cascade_pose::wasm::Calibration;
+    let pairs = [
+        ([0.0, 0.0], [80.0, 460.0]),
+        ([4.0, 0.0], [560.0, 460.0]),
+        ([4.0, 10.0], [440.0, 300.0]),
+        ([0.0, 10.0], [200.0, 300.0]),
+    ];
+    let doc = |n: usize| {
+        let ground: Vec<String> =
+            pairs[..n].iter().map(|(w, i)| format!(r#"{{"world": {w:?}, "image": {i:?}}}"#)).collect();
+        format!(r#"{{"version": 1, "image": {{"width": 640, "height": 480}}, "ground": [{}]}}"#, ground.join(", "))
+    };
+    let c = Calibration::from_json(&doc(4)).unwrap();
+    assert_eq!((c.width(), c.height()), (640, 480));
+    let h = c.horizon();
+    assert!(h[0].abs() < 1e-9 && (h[1].abs() - 1.0).abs() < 1e-9, "{h:?}");
+    assert!((-h[2] / h[1] - 140.0).abs() < 1e-6, "{h:?}");
+    for (w, i) in pairs {
+        let p = c.ground_to_image(w[0], w[1]).unwrap();
+        assert!((p[0] - i[0]).hypot(p[1] - i[1]) < 1e-6, "{w:?}: {p:?} vs {i:?}");
+    }
+    assert!(c.vertical_vanishing_point().is_none() && !c.has_head_plane());
+    assert!(c.head_to_image(1.0, 1.0).is_none());
+    assert_eq!(Calibration::from_json(&c.to_json()).unwrap().horizon(), h);
+    let message = |text: &str| {
+        let e: JsValue = Calibration::from_json(text).err().expect("accepted").into();
+        js_sys::Reflect::get(&e, &"message".into()).unwrap().as_string().unwrap()
+    };
+    assert!(message(&doc(3)).contains("at least 4 pairs of points"), "{}", message(&doc(3)));
+    assert!(message("{}").contains("calibration"), "{}", message("{}"));
+}
