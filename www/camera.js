@@ -7,6 +7,9 @@
 //   source.width, source.height  frame size in px
 //   source.hasNewFrame()         true when a frame not grabbed yet is available
 //   await source.grab()          an ImageBitmap of the current frame; the caller owns it (transfer or close it)
+//   source.frameTimeMs           the grabbed frame's time, ms, monotonic within the source (the tracker's
+//                                timestamps): performance.now() for the webcam and still images, the video's
+//                                currentTime for files and the sample clip, counting on across loops
 //   source.close()               stops the camera tracks, releases the file
 //
 // Failures (no camera, permission denied, a file the browser cannot decode) reject with an Error whose
@@ -34,7 +37,7 @@ export async function openWebcam() {
   }
   const video = newVideoElement();
   video.srcObject = stream;
-  return startVideo(video, 'webcam', () => {
+  return startVideo(video, 'webcam', { live: true }, () => {
     for (const track of stream.getTracks()) track.stop();
     video.srcObject = null;
   });
@@ -47,7 +50,7 @@ export async function openVideoFile(file) {
   video.loop = true;
   video.src = url;
   try {
-    return await startVideo(video, file.name, () => {
+    return await startVideo(video, file.name, { live: false }, () => {
       video.removeAttribute('src');
       video.load();
       URL.revokeObjectURL(url);
@@ -64,7 +67,7 @@ export async function openVideoUrl(url, label) {
   video.loop = true;
   video.src = url;
   try {
-    return await startVideo(video, label, () => {
+    return await startVideo(video, label, { live: false }, () => {
       video.removeAttribute('src');
       video.load();
     });
@@ -95,7 +98,7 @@ function newVideoElement() {
   return video;
 }
 
-async function startVideo(video, label, cleanup) {
+async function startVideo(video, label, { live }, cleanup) {
   const failed = new Promise((_, reject) => {
     video.addEventListener('error', () => reject(new Error(video.error?.message || 'the media could not be decoded')), { once: true });
   });
@@ -108,16 +111,21 @@ async function startVideo(video, label, cleanup) {
     cleanup();
     throw error;
   }
-  return new VideoSource(video, label, cleanup);
+  return new VideoSource(video, label, live, cleanup);
 }
 
 /** A playing <video> (camera stream or file). */
 class VideoSource {
-  constructor(video, label, cleanup) {
+  constructor(video, label, live, cleanup) {
     this.video = video;
     this.label = label;
+    this.live = live;
     this.cleanup = cleanup;
     this.grabbedKey = undefined;
+    this.frameTimeMs = 0;
+    // A looping file's currentTime jumps back at the end; each loop adds what came before.
+    this.loopOffsetMs = 0;
+    this.lastMediaMs = 0;
     // requestVideoFrameCallback counts the frames actually presented, so a slow camera is never
     // processed twice per frame; currentTime is the fallback where it is missing.
     this.presentedFrames = 0;
@@ -148,7 +156,19 @@ class VideoSource {
 
   async grab() {
     this.grabbedKey = this.frameKey();
+    this.frameTimeMs = this.live ? performance.now() : this.#mediaTimeMs();
     return createImageBitmap(this.video);
+  }
+
+  /** currentTime in ms, counting on across loops. */
+  #mediaTimeMs() {
+    const t = this.video.currentTime * 1000;
+    if (t < this.lastMediaMs) {
+      const duration = this.video.duration * 1000;
+      this.loopOffsetMs += Number.isFinite(duration) && duration >= this.lastMediaMs ? duration : this.lastMediaMs;
+    }
+    this.lastMediaMs = t;
+    return this.loopOffsetMs + t;
   }
 
   close() {
@@ -165,6 +185,7 @@ class ImageSource {
     this.label = label;
     this.repeat = repeat;
     this.grabbed = false;
+    this.frameTimeMs = 0;
   }
 
   get width() {
@@ -182,6 +203,7 @@ class ImageSource {
   /** A copy of the image (the original stays here, so it can be processed again after a parameter change). */
   async grab() {
     this.grabbed = true;
+    this.frameTimeMs = performance.now();
     return createImageBitmap(this.bitmap);
   }
 
