@@ -1,9 +1,16 @@
 // main.js: the demo page's app object. It wires the modules together and owns the frame loop:
 //
-//   camera.js (source) --ImageBitmap, transferred--> worker.js (wasm PoseDetector)
-//        --poses, saliency, stage ms--> renderer.js (frame + overlay), classes.js, pose3d.js, stats.js
+//   camera.js (source) --ImageBitmap + timestamp, transferred--> worker.js (wasm PoseDetector or PoseTracker)
+//        --poses or tracks, saliency, stage ms--> renderer.js (frame + overlay), classes.js, pose3d.js, stats.js
+//        and in track mode tracks.js (history, trajectories) and torus.js (paths on the torus)
 //   params.js re-creates the worker's detector on every change; model.js (in the worker) fetches the
-//   model once and keeps it in the Cache API; sw.js keeps the page itself for offline use.
+//   model once and keeps it in the Cache API; sw.js keeps the page itself for offline use;
+//   calibrate.js (the calibration tool) has the worker validate its documents (ground.js: the grid).
+//
+// Modes: detect (every frame on its own) and track (the PoseTracker, fed each frame's timestamp from
+// its source, made monotonic here). Track mode starts over, new tracks and an empty history, on a new
+// source, a change of mode and a change of parameters (a new PoseTracker counts ids from 1 again;
+// after a new source the same tracker's ids count on).
 //
 // At most one frame is in flight: while the worker is busy, new video frames are dropped; the next
 // frame is submitted as soon as a result lands (or on the next animation frame). Every error (wasm
@@ -11,6 +18,7 @@
 // in window.__cascadePose.errors; nothing is swallowed.
 //
 // URL parameters: ?source=webcam|sample opens that source at start-up (the e2e tests use this);
+// ?mode=track starts in track mode;
 // ?model=URL another model file (default ../pkg/models/cascades-v3.bin, the package's); ?repeat=1
 // processes an image file over and over (a still video, for timing); detector options by name
 // (?minHeightPx=64&cascades=50, see params.js); ?saliency=1 shows the saliency map.
@@ -19,8 +27,15 @@
 // model: {url, bytes, fromCache}, classes (count), running (options), lastFrameSize, lastPoses
 // ([{box, score, class, viewpoint, phase, keypoints}]), lastStageMs, lastSaliency ({width, height, cellPx,
 // max}), lastDigest (FNV-1a of the saliency values), wasmMemoryBytes, selected ({index, class,
-// scoresSum} or null), hovered (the name of the joint under the mouse, or null), errors}.
+// scoresSum} or null; in track mode {index, id}), hovered (the name of the joint under the mouse, or
+// null), errors, mode (the running one), trackLog (each processed frame's track ids since the last
+// reset, the last TRACK_LOG_FRAMES), trajectories ({id: [[x, y], ...] foot points kept, oldest
+// first}), torus (what the torus panel last drew: {tracks, samples, seamCrossings}), calibration
+// (the tool's state: {active, points, valid, error, horizon, verticalVanishingPoint, gridLines,
+// horizonSegment, document})}. In track mode lastPoses are the tracks, each with its id, age and
+// velocity.
 
+import { CalibrationTool } from './calibrate.js';
 import { openImageFile, openVideoFile, openVideoUrl, openWebcam } from './camera.js';
 import { ClassPanel } from './classes.js';
 import { fnv1a32 } from './digest.js';
@@ -28,6 +43,8 @@ import { Params } from './params.js';
 import { Pose3dView } from './pose3d.js';
 import { Renderer } from './renderer.js';
 import { Stats } from './stats.js';
+import { TorusPanel } from './torus.js';
+import { TrackHistory, TrajectoryLayer, trackColor } from './tracks.js';
 
 /** The package's detector model, versioned by name (a published version is never rewritten). */
 const DEFAULT_MODEL_URL = new URL('../pkg/models/cascades-v3.bin', import.meta.url).href;
@@ -35,6 +52,9 @@ const DEFAULT_MODEL_URL = new URL('../pkg/models/cascades-v3.bin', import.meta.u
 const SAMPLE_URL = new URL('./sample/sample.webm', import.meta.url).href;
 /** A selected person is followed to the next frame's box that overlaps theirs at least this much. */
 const FOLLOW_MIN_IOU = 0.3;
+/** Frames of track ids kept for the test hook. */
+const TRACK_LOG_FRAMES = 200;
+const MODES = ['detect', 'track'];
 
 class App {
   constructor(dom, search) {
@@ -45,6 +65,17 @@ class App {
     this.classPanel = new ClassPanel(dom.classesCanvas, dom.classesCaption);
     this.pose3d = new Pose3dView(dom.pose3dCanvas);
     this.stats = new Stats(dom.statsTable, dom.fps);
+    this.torusPanel = new TorusPanel(dom.torusCanvas, dom.torusCaption);
+    this.history = new TrackHistory();
+    this.trajectories = new TrajectoryLayer(this.history);
+    this.calibrationRequests = new Map(); // id -> resolve of a 'calibrate' sent to the worker
+    this.nextCalibrationId = 1;
+    this.mode = 'detect'; // the mode asked for; activeMode is the one running in the worker
+    this.activeMode = null;
+    this.selectedId = null; // track mode: the id of the selected track, or null
+    this.selectedTrack = null; // track mode: the selected track as last reported
+    this.lastTimestampMs = -Infinity;
+    this.generation = 0; // counts new sources and trackers: a frame sent before the last one is not tracked
     this.source = null;
     this.detectorAlive = false; // the worker has a PoseDetector and accepts frames
     this.inFlight = null; // {id, source, startedAt, captureMs} of the frame the worker is processing
@@ -67,7 +98,22 @@ class App {
       selected: null,
       hovered: null,
       errors: [],
+      mode: null,
+      trackLog: [],
+      trajectories: {},
+      torus: this.torusPanel.drawn,
+      calibration: null,
     };
+    this.calibration = new CalibrationTool(
+      dom.calibration,
+      (text) => this.#validateCalibration(text),
+      () => {
+        this.renderer.redraw();
+        this.hook.calibration = this.calibration.state(); // with the horizon as drawn
+      },
+    );
+    this.renderer.layers = [this.calibration, this.trajectories];
+    this.renderer.colorOfId = trackColor;
 
     this.worker = new Worker(new URL('./worker.js', import.meta.url), { type: 'module' });
     this.worker.addEventListener('message', ({ data }) => this.#onWorkerMessage(data));
@@ -77,7 +123,22 @@ class App {
       this.showError(event.message || 'the worker failed to start: is pkg/ built? (bash scripts/build-wasm.sh)');
     });
     this.worker.addEventListener('messageerror', () => this.showError('a message from the worker could not be read'));
-    this.params.onChange((options) => this.worker.postMessage({ type: 'configure', options }));
+    this.params.onChange(() => this.#configure());
+  }
+
+  /** (Re-)creates the worker's detector or tracker with the current parameters and mode. */
+  #configure() {
+    this.generation++;
+    this.worker.postMessage({ type: 'configure', options: this.params.options, mode: this.mode });
+  }
+
+  /** Asks the worker's core whether `text` is a valid calibration document (see calibrate.js). */
+  #validateCalibration(text) {
+    const id = this.nextCalibrationId++;
+    return new Promise((resolve) => {
+      this.calibrationRequests.set(id, resolve);
+      this.worker.postMessage({ type: 'calibrate', id, text });
+    });
   }
 
   /** Starts the frame loop and, if asked, a source. */
@@ -95,6 +156,17 @@ class App {
     };
     dom.saliencyToggle.addEventListener('change', applySaliency);
     applySaliency();
+    const mode = search.get('mode') ?? 'detect';
+    if (MODES.includes(mode)) this.mode = mode;
+    else this.showError(`unknown ?mode=${mode}: the modes are ${MODES.join(' and ')}`);
+    for (const radio of dom.modeRadios) {
+      radio.checked = radio.value === this.mode;
+      radio.addEventListener('change', () => {
+        if (!radio.checked) return;
+        this.mode = radio.value;
+        this.#configure();
+      });
+    }
     this.#setUpPointer();
     const source = search.get('source');
     if (source === 'webcam') this.#open(openWebcam());
@@ -154,7 +226,8 @@ class App {
     });
     canvas.addEventListener('click', (event) => {
       const { x, y } = framePoint(event);
-      this.#select(this.renderer.personAt(x, y));
+      if (this.calibration.active) this.calibration.click(x, y);
+      else this.#select(this.renderer.personAt(x, y));
     });
   }
 
@@ -164,12 +237,21 @@ class App {
     const pose = poses[index];
     this.renderer.selected = pose ? index : -1;
     this.selectedBox = pose ? pose.box : null;
+    this.selectedId = pose?.id ?? null;
     this.#showSelected(pose ?? null);
     this.renderer.redraw();
   }
 
   #showSelected(pose) {
-    if (pose) {
+    if (this.activeMode === 'track') {
+      // A selected track missed in this frame (coasting) shows its last pose.
+      if (pose) this.selectedTrack = pose;
+      const shown = pose ?? (this.selectedId !== null ? this.selectedTrack : null);
+      this.pose3d.show(shown);
+      this.hook.selected = shown ? { index: this.renderer.selected, id: shown.id } : null;
+      this.trajectories.selectedId = this.selectedId;
+      this.#drawTorus();
+    } else if (pose) {
       this.classPanel.show(pose);
       this.pose3d.show(pose);
       this.hook.selected = { index: this.renderer.selected, class: pose.class, scoresSum: pose.classScores.reduce((a, b) => a + b, 0) };
@@ -192,6 +274,8 @@ class App {
       this.source?.close();
       this.source = source;
       this.worker.postMessage({ type: 'reset' });
+      this.generation++;
+      this.#resetTracks();
       this.dirty = true;
       this.selectedBox = null;
       this.clearError('source', 'frame');
@@ -206,12 +290,16 @@ class App {
     if (!this.detectorAlive || this.inFlight !== null || source === null) return;
     if (!this.dirty && !source.hasNewFrame()) return;
     this.dirty = false;
-    const frame = { id: this.nextFrameId++, source, startedAt: performance.now(), captureMs: 0 };
+    const frame = { id: this.nextFrameId++, source, generation: this.generation, startedAt: performance.now(), captureMs: 0 };
     this.inFlight = frame;
-    source.grab().then(
+    const grabbing = source.grab();
+    // The tracker takes no step back in time: a source's clock is monotonic, and this makes sure.
+    const timestampMs = Math.max(source.frameTimeMs, this.lastTimestampMs);
+    this.lastTimestampMs = timestampMs;
+    grabbing.then(
       (bitmap) => {
         frame.captureMs = performance.now() - frame.startedAt;
-        this.worker.postMessage({ type: 'frame', id: frame.id, bitmap }, [bitmap]);
+        this.worker.postMessage({ type: 'frame', id: frame.id, bitmap, timestampMs }, [bitmap]);
       },
       (error) => {
         this.inFlight = null;
@@ -233,13 +321,14 @@ class App {
         const { url, bytes, fromCache } = message;
         this.hook.model = { url, bytes, fromCache };
         this.dom.modelStatus.textContent = `model ${url.split('/').pop()} (${(bytes / 1024).toFixed(0)} KB${fromCache ? ', cached' : ''})`;
-        this.worker.postMessage({ type: 'configure', options: this.params.options });
+        this.#configure();
         break;
       }
       case 'configured': {
         this.detectorAlive = true;
         this.dirty = true;
         this.clearError('params', 'frame');
+        this.#setMode(message.mode);
         this.classPanel.setClasses(message.classes);
         this.hook.classes = message.classes.classes.length;
         this.hook.running = message.options;
@@ -252,6 +341,12 @@ class App {
         this.#onResult(message);
         this.#maybeSubmit();
         break;
+      case 'calibration': {
+        const resolve = this.calibrationRequests.get(message.id);
+        this.calibrationRequests.delete(message.id);
+        resolve?.(message);
+        break;
+      }
       case 'error':
         this.detectorAlive = message.detectorAlive;
         if (message.during === 'frame' && this.inFlight?.id === message.id) this.inFlight = null;
@@ -271,12 +366,22 @@ class App {
     }
   }
 
-  #onResult({ id, bitmap, width, height, poses, saliency, stageMs, wasmMemoryBytes }) {
+  #onResult({ id, mode, timestampMs, bitmap, width, height, poses, saliency, stageMs, wasmMemoryBytes }) {
     const frame = this.inFlight;
     this.inFlight = null;
     try {
       const t0 = performance.now();
-      this.#follow(poses);
+      const tracking = mode === 'track';
+      // A frame sent before the last new source or tracker is drawn but not tracked.
+      if (tracking && frame?.id === id && frame.generation === this.generation) {
+        this.history.add(poses, timestampMs);
+        this.hook.trackLog.push(poses.map((p) => p.id));
+        if (this.hook.trackLog.length > TRACK_LOG_FRAMES) this.hook.trackLog.shift();
+        this.hook.trajectories = this.history.footPoints();
+      }
+      if (tracking) this.#followId(poses);
+      else this.#follow(poses);
+      this.calibration.setFrameSize({ width, height });
       this.renderer.draw(bitmap, poses, saliency);
       this.#showSelected(poses[this.renderer.selected] ?? null);
       const now = performance.now();
@@ -290,7 +395,9 @@ class App {
       Object.assign(this.hook, {
         framesProcessed: this.hook.framesProcessed + 1,
         lastFrameSize: { width, height },
-        lastPoses: poses.map(({ box, score, class: c, viewpoint, phase, keypoints }) => ({ box, score, class: c, viewpoint, phase, keypoints })),
+        lastPoses: tracking
+          ? poses.map(({ id, box, score, viewpoint, phase, keypoints, age, velocity }) => ({ id, box, score, viewpoint, phase, keypoints, age, velocity }))
+          : poses.map(({ box, score, class: c, viewpoint, phase, keypoints }) => ({ box, score, class: c, viewpoint, phase, keypoints })),
         lastStageMs: allStageMs,
         lastSaliency: { width: saliency.width, height: saliency.height, cellPx: saliency.cellPx, max },
         lastDigest: fnv1a32(saliency.values),
@@ -301,6 +408,45 @@ class App {
     } finally {
       bitmap.close();
     }
+  }
+
+  /** Switches the page to the mode the worker now runs (after every 'configured': a fresh start). */
+  #setMode(mode) {
+    this.activeMode = mode;
+    this.hook.mode = mode;
+    const tracking = mode === 'track';
+    this.dom.classesSection.hidden = tracking;
+    this.dom.torusSection.hidden = !tracking;
+    this.trajectories.enabled = tracking;
+    this.#resetTracks();
+    this.selectedBox = null;
+    this.renderer.selected = -1;
+    this.#showSelected(null);
+  }
+
+  /** Forgets the tracks' history (a new source, mode or tracker). */
+  #resetTracks() {
+    this.history.clear();
+    this.selectedId = null;
+    this.selectedTrack = null;
+    this.trajectories.selectedId = null;
+    this.lastTimestampMs = -Infinity;
+    Object.assign(this.hook, { trackLog: [], trajectories: {} });
+    this.#drawTorus();
+    this.renderer.redraw();
+  }
+
+  #drawTorus() {
+    this.torusPanel.draw(this.history.entries(), this.selectedId, trackColor);
+    this.hook.torus = this.torusPanel.drawn;
+  }
+
+  /** Track mode: keeps the selection on the selected id while the track lasts. */
+  #followId(tracks) {
+    const i = this.selectedId === null ? -1 : tracks.findIndex((t) => t.id === this.selectedId);
+    this.renderer.selected = i;
+    // A track coasting through a missed frame is not reported; its history keeps the selection.
+    if (i < 0 && this.selectedId !== null && !this.history.tracks.has(this.selectedId)) this.selectedId = null;
   }
 
   /** Keeps the selection on the person whose box best overlaps the selected one's last box. */
@@ -351,6 +497,21 @@ const app = new App(
     videoInput: $('#source-video'),
     imageInput: $('#source-image'),
     saliencyToggle: $('#show-saliency'),
+    modeRadios: [...document.querySelectorAll('input[name="mode"]')],
+    classesSection: $('#classes-section'),
+    torusSection: $('#torus-section'),
+    torusCanvas: $('#torus'),
+    torusCaption: $('#torus-caption'),
+    calibration: {
+      panel: $('#calibration'),
+      toggle: $('#calibrate'),
+      kinds: [...document.querySelectorAll('input[name="calib-kind"]')],
+      headHeight: $('#calib-head-height'),
+      clear: $('#calib-clear'),
+      download: $('#calib-download'),
+      rows: $('#calib-points tbody'),
+      status: $('#calib-status'),
+    },
   },
   search,
 );

@@ -8,8 +8,12 @@
 // sure as its less sure joint), the joints, a viewpoint arrow on an ellipse at the feet (the way the
 // person faces, seen from the camera: θ = 0 faces the camera, θ = π/2 shows the left side, so the
 // person faces image-left), and the score. The selected person is drawn thicker, in yellow. Under
-// them, if shown, the saliency map (each cell's peak saliency as a translucent heat colour); over
-// them, the name of the joint under the mouse.
+// them, if shown, the saliency map (each cell's peak saliency as a translucent heat colour), then the
+// layers (objects with draw(ctx, width, height): the calibration tool's points, grid and horizon,
+// track mode's trajectories); over them, the name of the joint under the mouse.
+//
+// A tracked person (track mode: the pose has an `id`) is drawn in the colour of its id, thicker when
+// selected, and labelled with the id.
 
 /** Person colours, cycled by rank; the selected person is drawn in SELECTED_COLOR. */
 const COLORS = ['#4dd0e1', '#ff8a65', '#aed581', '#ba68c8', '#4fc3f7', '#f06292', '#90a4ae', '#dce775'];
@@ -36,6 +40,8 @@ export class Renderer {
     this.selected = -1; // index into the last poses, -1 for none
     this.hover = null; // {x, y} in frame px, or null
     this.last = null; // {poses, saliency} of the last frame drawn
+    this.layers = []; // drawn between the saliency map and the people
+    this.colorOfId = () => SELECTED_COLOR; // the colour of a track id (track mode)
     this.saliencyCanvas = new OffscreenCanvas(1, 1);
   }
 
@@ -60,7 +66,11 @@ export class Renderer {
     if (!this.last) return;
     const { poses, saliency } = this.last;
     if (this.showSaliency) this.#drawSaliency(saliency);
-    poses.forEach((pose, i) => this.#drawPose(pose, i === this.selected ? SELECTED_COLOR : COLORS[i % COLORS.length], i === this.selected));
+    for (const layer of this.layers) layer.draw(ctx, this.overlayCanvas.width, this.overlayCanvas.height);
+    poses.forEach((pose, i) => {
+      const color = pose.id !== undefined ? this.colorOfId(pose.id) : i === this.selected ? SELECTED_COLOR : COLORS[i % COLORS.length];
+      this.#drawPose(pose, color, i === this.selected);
+    });
     this.#drawHover(poses);
   }
 
@@ -157,7 +167,8 @@ export class Renderer {
     // The score above the box.
     ctx.font = `${selected ? 'bold ' : ''}12px system-ui, sans-serif`;
     ctx.textBaseline = 'bottom';
-    const label = `${pose.score.toFixed(2)} · θ ${Math.round((pose.viewpoint * 180) / Math.PI)}° · µ ${pose.phase.toFixed(2)}`;
+    const id = pose.id !== undefined ? `#${pose.id} · ` : '';
+    const label = `${id}${pose.score.toFixed(2)} · θ ${Math.round((pose.viewpoint * 180) / Math.PI)}° · µ ${pose.phase.toFixed(2)}`;
     ctx.fillText(label, x1, Math.max(12, y1 - 2));
     ctx.restore();
   }
