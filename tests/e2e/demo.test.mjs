@@ -567,3 +567,282 @@ describe('bad input surfaces as a readable error, not a crash', () => {
     }
   });
 });
+
+/** Waits until the page runs `mode` and has tracked at least `frames` frames since its last reset. */
+async function waitForTrackedFrames(page, frames, mode = 'track') {
+  await page.waitForFunction(([m, n]) => window.__cascadePose?.mode === m && window.__cascadePose.trackLog.length >= n, [mode, frames], { timeout: 120_000 });
+}
+
+/** Per id, the frames of `trackLog` it is reported in: {id: count}. */
+function framesPerId(trackLog) {
+  const counts = {};
+  for (const ids of trackLog) for (const id of ids) counts[id] = (counts[id] ?? 0) + 1;
+  return counts;
+}
+
+/** Pixels of a canvas in saturated colours (the tracks' hues; the panels' greys and the heat map's blue do not count). */
+function saturatedPixels(page, selector) {
+  return page.evaluate((sel) => {
+    const c = document.querySelector(sel);
+    const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+    let n = 0;
+    for (let i = 0; i < d.length; i += 4) if (Math.max(d[i], d[i + 1], d[i + 2]) - Math.min(d[i], d[i + 1], d[i + 2]) > 60) n++;
+    return n;
+  }, selector);
+}
+
+describe('track mode (PoseTracker)', () => {
+  /** Tracked frames each test looks at; about 2-6 s of processing on this machine. */
+  const FRAMES = 30;
+  /**
+   * Detector options for the clips: the clip's people at 640x480 are 80-110 px tall, and a single
+   * filter cascade of 30 (README: the fast setting) processes more frames a second, so people move
+   * less between them and tracks match more often.
+   */
+  const FAST = 'minHeightPx=80&cascades=30&filterCascades=1';
+
+  test('the golden frame, processed over and over, keeps both walkers as tracks 1 and 2 in every frame', { timeout: 180_000 }, async () => {
+    const { page, pageErrors, close } = await openDemo('?mode=track&repeat=1');
+    try {
+      await page.waitForFunction(() => window.__cascadePose.mode === 'track', null, { timeout: WAIT_MS });
+      await chooseFile(page, '#source-image', 'people.png', 'image/png', GOLDEN_PNG);
+      await waitForTrackedFrames(page, FRAMES);
+      const state = await hook(page);
+      for (const [k, ids] of state.trackLog.entries()) assert.deepEqual([...ids].sort(), [1, 2], `frame ${k}: ${JSON.stringify(state.trackLog)}`);
+      for (const person of TRUTH) {
+        const best = Math.max(...state.lastPoses.map((p) => iou(p.box, person.box)));
+        assert.ok(best >= 0.5, `the walker at ${person.box} is not tracked: ${JSON.stringify(state.lastPoses.map((p) => p.box))}`);
+      }
+      assert.ok(state.lastPoses.every((p) => p.age >= FRAMES), JSON.stringify(state.lastPoses.map((p) => p.age)));
+      assert.match(await page.textContent('#torus-caption'), /^2 tracks; click a person to follow one$/);
+      assert.deepEqual(state.errors, []);
+      assert.deepEqual(pageErrors, []);
+    } finally {
+      await close();
+    }
+  });
+
+  test('the fake webcam: ids last over frames, trajectories and torus paths are drawn, a click follows a track', { timeout: 180_000 }, async (t) => {
+    if (!clipHasPeople()) {
+      t.skip(`the fake webcam clip has nobody in it (see ${CLIP}.source)`);
+      return;
+    }
+    const { page, pageErrors, consoleErrors, close } = await openDemo(`?source=webcam&mode=track&${FAST}`);
+    try {
+      await waitForTrackedFrames(page, FRAMES);
+      assert.equal(await page.isChecked('input[name="mode"][value="track"]'), true);
+      assert.equal(await page.isHidden('#classes-section'), true);
+      assert.equal(await page.isVisible('#torus-section'), true);
+      const { trackLog } = await hook(page);
+      // Ids last: some person keeps one id over a fifth of the frames, and there are far fewer ids
+      // than sightings. (Detections on this clip come and go, so tracks are born and end often: in
+      // five runs here, 30 frames had 12-17 ids for 62-65 sightings, the longest lasting 10-16 frames.)
+      const counts = framesPerId(trackLog);
+      const sightings = Object.values(counts).reduce((a, b) => a + b, 0);
+      const longest = Math.max(...Object.values(counts));
+      assert.ok(longest >= FRAMES / 5, `no id lasts a fifth of ${trackLog.length} frames: ${JSON.stringify(trackLog)}`);
+      assert.ok(Object.keys(counts).length <= sightings / 2.5, `${Object.keys(counts).length} ids for ${sightings} sightings: ${JSON.stringify(trackLog)}`);
+      // Trajectories: the older segments of every remembered track (away from the people drawn now) are on the overlay.
+      const drawn = await page.evaluate(() => {
+        const canvas = document.querySelector('#overlay');
+        const rgba = canvas.getContext('2d').getImageData(0, 0, canvas.width, canvas.height).data;
+        const { trajectories, lastPoses } = window.__cascadePose;
+        const near = (x, y) => {
+          for (let dy = -2; dy <= 2; dy++) for (let dx = -2; dx <= 2; dx++) if (rgba[4 * (Math.round(y + dy) * canvas.width + Math.round(x + dx)) + 3] > 0) return true;
+          return false;
+        };
+        const midpoints = Object.values(trajectories).flatMap((points) => points.slice(1).map((p, i) => [(p[0] + points[i][0]) / 2, (p[1] + points[i][1]) / 2]));
+        const inside = (x, y) => x >= 0 && y >= 0 && x < canvas.width && y < canvas.height;
+        const checked = midpoints.filter(([x, y]) => inside(x, y));
+        return { checked: checked.length, drawn: checked.filter(([x, y]) => near(x, y)).length, tracks: lastPoses.length };
+      });
+      assert.ok(drawn.checked >= 5, `only ${drawn.checked} trajectory segments remembered`);
+      assert.ok(drawn.drawn >= 0.9 * drawn.checked, `${drawn.drawn} of ${drawn.checked} trajectory segments drawn`);
+      // The torus panel has a path per remembered track, in the tracks' colours.
+      const state = await hook(page);
+      assert.equal(state.torus.tracks, Object.keys(state.trajectories).length);
+      assert.ok(state.torus.samples >= 5, JSON.stringify(state.torus));
+      assert.ok((await saturatedPixels(page, '#torus')) > 100, 'the torus panel shows no paths');
+      // A click on a person selects their track: the 3D view shows its pose, the torus panel names it.
+      // The people move between reading a box and the click landing, so try a few times.
+      for (let attempt = 0; attempt < 10 && (await hook(page)).selected === null; attempt++) {
+        await page.waitForFunction(() => window.__cascadePose.lastPoses.length > 0, null, { timeout: WAIT_MS });
+        const [x1, y1, x2, y2] = (await hook(page)).lastPoses[0].box;
+        await clickFrame(page, (x1 + x2) / 2, (y1 + y2) / 2);
+      }
+      await page.waitForFunction(() => window.__cascadePose.selected?.id > 0, null, { timeout: WAIT_MS });
+      const { selected, framesProcessed } = await hook(page);
+      assert.ok((await canvasColours(page, '#pose3d')).painted > 200, 'the 3D view is empty');
+      assert.match(await page.textContent('#torus-caption'), new RegExp(`^track ${selected.id}: θ \\d+°, µ 0\\.\\d\\d`));
+      // The selection is the track, not a place: it stays on the id over the next frames.
+      await waitForFrames(page, framesProcessed + 3);
+      assert.equal((await hook(page)).selected?.id, selected.id);
+      assert.deepEqual(state.errors, []);
+      assert.deepEqual(pageErrors, []);
+      assert.deepEqual(consoleErrors, []);
+    } finally {
+      await close();
+    }
+  });
+
+  test('a new source, a new mode and new parameters each start tracking over', { timeout: 240_000 }, async (t) => {
+    if (!clipHasPeople()) {
+      t.skip(`the fake webcam clip has nobody in it (see ${CLIP}.source)`);
+      return;
+    }
+    const { page, pageErrors, close } = await openDemo(`?source=webcam&mode=track&${FAST}`);
+    try {
+      const firstNonEmpty = (log) => log.find((ids) => ids.length > 0);
+      const maxId = (log) => Math.max(0, ...log.flat());
+      await page.waitForFunction(() => window.__cascadePose?.trackLog.flat().length >= 3, null, { timeout: 120_000 });
+      const webcamMax = maxId((await hook(page)).trackLog);
+      // A new source: the same tracker, reset; its ids count on.
+      await page.click('#source-sample');
+      await page.waitForFunction(() => document.querySelector('#source-label').textContent === 'sample clip', null, { timeout: WAIT_MS });
+      await page.waitForFunction(() => window.__cascadePose.trackLog.flat().length >= 3, null, { timeout: 120_000 });
+      let state = await hook(page);
+      assert.ok(state.trackLog.flat().every((id) => id > webcamMax), `ids of the webcam after the reset (the last was ${webcamMax}): ${JSON.stringify(state.trackLog)}`);
+      assert.ok(Object.keys(state.trajectories).every((id) => Number(id) > webcamMax), `webcam trajectories kept: ${Object.keys(state.trajectories)}`);
+      // Detect mode: no tracks, no trajectories, the class panel back.
+      await page.check('input[name="mode"][value="detect"]');
+      await page.waitForFunction(() => window.__cascadePose.mode === 'detect', null, { timeout: WAIT_MS });
+      const frames = (await hook(page)).framesProcessed;
+      await waitForFrames(page, frames + 2);
+      state = await hook(page);
+      assert.deepEqual([state.trackLog, state.trajectories], [[], {}]);
+      assert.ok(state.lastPoses.every((p) => p.id === undefined && p.class !== undefined), JSON.stringify(state.lastPoses));
+      assert.equal(await page.isVisible('#classes-section'), true);
+      assert.equal(await page.isHidden('#torus-section'), true);
+      // Track mode again: a new tracker, ids from 1.
+      await page.check('input[name="mode"][value="track"]');
+      await page.waitForFunction(() => window.__cascadePose.mode === 'track' && window.__cascadePose.trackLog.some((ids) => ids.length > 0), null, { timeout: 120_000 });
+      assert.ok(firstNonEmpty((await hook(page)).trackLog).includes(1), JSON.stringify((await hook(page)).trackLog));
+      // New parameters, live: a new tracker again, still tracking.
+      await setParam(page, '#min-score', 0.25);
+      await page.waitForFunction(() => window.__cascadePose.running?.minScore === 0.25 && window.__cascadePose.trackLog.some((ids) => ids.length > 0), null, { timeout: 120_000 });
+      state = await hook(page);
+      assert.equal(state.mode, 'track');
+      assert.ok(firstNonEmpty(state.trackLog).includes(1), JSON.stringify(state.trackLog));
+      assert.ok(state.lastPoses.every((p) => p.score >= 0.25));
+      assert.deepEqual(state.errors, []);
+      assert.deepEqual(pageErrors, []);
+    } finally {
+      await close();
+    }
+  });
+});
+
+describe('the calibration tool', () => {
+  /**
+   * A 4 x 10 m rectangle on the ground seen as a trapezoid: its long sides meet at (320, 140) and its
+   * short ones are level, so the horizon is the line y = 140.
+   */
+  const GROUND = [
+    { image: [80, 460], world: [0, 0] },
+    { image: [560, 460], world: [4, 0] },
+    { image: [440, 300], world: [4, 10] },
+    { image: [200, 300], world: [0, 10] },
+  ];
+  const FRAME = { width: 640, height: 480 };
+
+  /**
+   * Opens the demo on a plain 640x480 frame with the tool on, in a window tall enough that nothing
+   * scrolls: scrolled to the panel, a click on Download right after typing in a field landed beside
+   * the button in headless Chromium (the page moved between mouse down and up).
+   */
+  async function openCalibration() {
+    const ctx = await browser.newContext({ viewport: { width: 1200, height: 1400 }, acceptDownloads: true });
+    const page = await ctx.newPage();
+    const pageErrors = [];
+    page.on('pageerror', (error) => pageErrors.push(error.message));
+    await page.goto(`${server.origin}/www/`);
+    const checks = encodePng(FRAME.width, FRAME.height, grayImage(FRAME.width, FRAME.height, (x, y) => 70 + 40 * (((x >> 5) + (y >> 5)) % 2)));
+    await chooseFile(page, '#source-image', 'ground.png', 'image/png', checks);
+    await waitForFrames(page, 1);
+    await page.check('#calibrate');
+    return { page, pageErrors, close: () => ctx.close() };
+  }
+
+  /** Clicks each point's pixel and types its world X, Y in its row of the table. */
+  async function addPoints(page, points, firstRow = 1) {
+    for (const p of points) await clickFrame(page, ...p.image);
+    for (const [k, p] of points.entries()) {
+      const row = `#calib-points tbody tr:nth-child(${firstRow + k})`;
+      await setParam(page, `${row} .world-x`, p.world[0]);
+      await setParam(page, `${row} .world-y`, p.world[1]);
+    }
+  }
+
+  test('clicked ground points make a document the core accepts: the horizon and a grid are drawn, and it downloads', { timeout: TEST_TIMEOUT_MS }, async () => {
+    const { page, pageErrors, close } = await openCalibration();
+    try {
+      await addPoints(page, GROUND);
+      await page.waitForFunction(() => window.__cascadePose.calibration.valid, null, { timeout: WAIT_MS });
+      let state = (await hook(page)).calibration;
+      assert.equal(state.points, 4);
+      assert.equal(state.error, null);
+      assert.equal((await hook(page)).selected, null, 'a click of the tool selected a person');
+      assert.match(await page.textContent('#calib-status'), /^valid: the horizon crosses the frame; no v_Z/);
+      // The horizon y = 140, up to where the clicks land (CSS pixels are coarser than frame pixels).
+      const [a, b, c] = state.horizon;
+      assert.ok(Math.abs(a) < 0.01 && Math.abs(-c / b - 140) < 2, `horizon ${state.horizon}`);
+      assert.ok(Math.abs(state.horizonSegment[0][0] - state.horizonSegment[1][0]) >= FRAME.width - 1, JSON.stringify(state.horizonSegment));
+      const overlay = await overlayWithPoses(page);
+      const y = Math.round(-c / b);
+      assert.ok(drawnIn(overlay, 0, y - 2, FRAME.width, y + 3) >= 0.5 * FRAME.width, 'the horizon is not drawn');
+      assert.equal(drawnIn(overlay, 0, 20, FRAME.width, y - 20), 0, 'something is drawn above the horizon');
+      // The grid: lines every metre over the rectangle and a metre around it, below the horizon only.
+      assert.ok(state.gridLines >= 10, `${state.gridLines} grid lines`);
+      assert.ok(drawnIn(overlay, 0, y + 20, FRAME.width, FRAME.height) > 3000, 'no grid drawn');
+      // The download is the document, with the clicked pixels and the typed metres.
+      const [download] = await Promise.all([page.waitForEvent('download'), page.click('#calib-download')]);
+      assert.equal(download.suggestedFilename(), 'calibration.json');
+      const doc = JSON.parse(readFileSync(await download.path(), 'utf8'));
+      assert.deepEqual(Object.keys(doc), ['version', 'image', 'ground']);
+      assert.deepEqual([doc.version, doc.image], [1, FRAME]);
+      assert.equal(doc.ground.length, GROUND.length);
+      for (const [k, p] of GROUND.entries()) {
+        assert.deepEqual(doc.ground[k].world, p.world);
+        const [dx, dy] = [doc.ground[k].image[0] - p.image[0], doc.ground[k].image[1] - p.image[1]];
+        assert.ok(Math.hypot(dx, dy) < 1, `point ${k + 1} clicked at ${p.image}, written as ${doc.ground[k].image}`);
+      }
+      assert.deepEqual(doc, state.document);
+      // Two verticals that meet far above the frame: v_Z where they meet.
+      await page.check('input[name="calib-kind"][value="vertical"]');
+      for (const p of [[100, 400], [120, 200], [500, 400], [480, 200]]) await clickFrame(page, ...p);
+      await page.waitForFunction(() => window.__cascadePose.calibration.verticalVanishingPoint !== null, null, { timeout: WAIT_MS });
+      state = (await hook(page)).calibration;
+      const [vx, vy, vw] = state.verticalVanishingPoint;
+      assert.ok(Math.hypot(vx / vw - 300, vy / vw + 1600) < 60, `v_Z ${vx / vw}, ${vy / vw} (the verticals meet at 300, -1600)`);
+      assert.equal(state.document.verticals.length, 2);
+      assert.match(await page.textContent('#calib-status'), /v_Z at \(\d+, -\d+\)/);
+      assert.deepEqual((await hook(page)).errors, []);
+      assert.deepEqual(pageErrors, []);
+    } finally {
+      await close();
+    }
+  });
+
+  test('three ground points show the core\'s error and no horizon; a fourth makes the document valid', { timeout: TEST_TIMEOUT_MS }, async () => {
+    const { page, pageErrors, close } = await openCalibration();
+    try {
+      await addPoints(page, GROUND.slice(0, 3));
+      await page.waitForFunction(() => window.__cascadePose.calibration.error !== null, null, { timeout: WAIT_MS });
+      const state = (await hook(page)).calibration;
+      assert.equal(state.valid, false);
+      assert.match(state.error, /option `calibration` = ground: .*at least 4 pairs of points/);
+      assert.equal(await page.textContent('#calib-status'), state.error);
+      assert.equal(await page.getAttribute('#calib-status', 'class'), 'caption invalid');
+      assert.equal(await page.isDisabled('#calib-download'), true);
+      assert.equal(state.horizonSegment, null);
+      assert.equal(state.document.ground.length, 3);
+      assert.equal(await page.isHidden('#error'), true, 'an invalid calibration is no page error');
+      await addPoints(page, GROUND.slice(3), 4);
+      await page.waitForFunction(() => window.__cascadePose.calibration.valid, null, { timeout: WAIT_MS });
+      assert.equal(await page.isDisabled('#calib-download'), false);
+      assert.deepEqual(pageErrors, []);
+    } finally {
+      await close();
+    }
+  });
+});

@@ -1,8 +1,10 @@
 // use-types.ts: a TypeScript user's code against the packed package, type-checked (never run) by
 // package.test.mjs with `tsc --strict`: every result object has a type, and misuse is an error.
 import {
+  Calibration,
   initSync,
   PoseDetector,
+  PoseTracker,
   type JointName,
   type Keypoint,
   type Keypoint3D,
@@ -13,6 +15,7 @@ import {
   type RgbaFrame,
   type SaliencyMap,
   type StageMs,
+  type Track,
 } from 'cascade-pose';
 
 declare const wasmBytes: Uint8Array;
@@ -47,6 +50,22 @@ d.reset();
 d.free();
 alsoD.free();
 
+const t: PoseTracker = PoseTracker.fromBytes(modelBytes, options);
+const tracks: Track[] = t.update(imageData, 40);
+const tracked: [number, Keypoint3D, number, number] = [tracks[0].id, tracks[0].keypoints3D[0], tracks[0].age, t.trackCount];
+const trackStages: StageMs = t.stageMs();
+const trackMap: SaliencyMap = t.saliency();
+const trackClasses: PoseClasses = t.classes();
+t.reset();
+t.free();
+
+const c: Calibration = Calibration.fromJson('{}');
+const horizon: Float64Array = c.horizon;
+const feet: Float64Array | undefined = c.groundToImage(1, 2);
+const vz: Float64Array | undefined = c.verticalVanishingPoint;
+const calibrated: [number, number, boolean, string] = [c.width, c.height, c.hasHeadPlane, c.toJson()];
+c.free();
+
 // @ts-expect-error: `threshold` is not an option (it is `minScore`)
 PoseDetector.fromBytes(modelBytes, { threshold: 0.3 });
 // @ts-expect-error: a frame needs its data
@@ -55,3 +74,4 @@ d.detect({ width: 1, height: 1 });
 const wrong: JointName = 'nose';
 
 export { box, name, depth, scores, angles, stages, cell, values, names, edges, fromImage, fromBuffer, wrong };
+export { tracked, trackStages, trackMap, trackClasses, horizon, feet, vz, calibrated };
