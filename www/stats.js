@@ -6,8 +6,9 @@
 //   gray ...    wasm    whatever stages d.stageMs() reports (gray, pyramid, histograms, cascades,
 //                       peaks), as the wasm measures them; listed as they come, so the demo follows
 //                       the library
-//   detect      worker  performance.now() around d.detect(imageData) (the wasm's stages + the copy
-//                       into wasm memory + building the poses for JS)
+//   detect      worker  performance.now() around d.detect(imageData), or in track mode
+//                       t.update(imageData, timestampMs) (the wasm's stages + the copy into wasm
+//                       memory + tracking + building the poses for JS)
 //   render      main    drawing the frame, the overlay and the panels
 //   frame       main    capture start to render end (includes the postMessage hops)
 // The table shows the last value and an exponential moving average; fps counts the frames rendered in
