@@ -135,7 +135,8 @@ export class TorusPanel {
     ctx.textBaseline = 'bottom';
     ctx.fillText('θ \\ µ', plot.x - 4, plot.y - 3);
     ctx.textAlign = 'center';
-    for (const mu of [0, 0.25, 0.5, 0.75, 1]) ctx.fillText(String(mu), Math.min(plot.x + mu * plot.w, plot.x + plot.w - 6), plot.y - 3);
+    // µ 0 is the corner, under the axes' label.
+    for (const mu of [0.25, 0.5, 0.75, 1]) ctx.fillText(String(mu), Math.min(plot.x + mu * plot.w, plot.x + plot.w - 6), plot.y - 3);
     ctx.restore();
   }
 }
