@@ -35,6 +35,16 @@ pub struct RvmOptions {
     pub noise_every: usize,
     /// The initial noise variance as a fraction of the targets' variance.
     pub initial_noise_fraction: f64,
+    /// The smallest noise variance β may reach, as a fraction of the targets' variance: noiseless
+    /// targets (a mean cycle) otherwise drive β up until every basis function is relevant and the
+    /// precisions crawl for thousands of steps.
+    pub min_noise_fraction: f64,
+    /// Re-estimate every relevant α at each step (MacKay's update at once, as in Tipping 2001),
+    /// besides the one addition or deletion that gains most; without it, only the single best action
+    /// of any kind is taken per step (Tipping and Faul's sequential scheme). Per step the work is
+    /// the same, and many hundreds of relevance vectors converge in tens of steps instead of
+    /// thousands.
+    pub parallel_reestimate: bool,
     /// Subtract the targets' means first (they become the bias); without it the bias is 0 and the
     /// basis alone must model the mean.
     pub centre_targets: bool,
@@ -42,7 +52,15 @@ pub struct RvmOptions {
 
 impl Default for RvmOptions {
     fn default() -> Self {
-        Self { max_steps: 5000, tolerance: 1e-6, noise_every: 5, initial_noise_fraction: 0.01, centre_targets: true }
+        Self {
+            max_steps: 5000,
+            tolerance: 1e-6,
+            noise_every: 5,
+            initial_noise_fraction: 0.01,
+            min_noise_fraction: 1e-4,
+            parallel_reestimate: true,
+            centre_targets: true,
+        }
     }
 }
 
@@ -123,7 +141,52 @@ fn share(alpha: f64, s: f64, q2: f64, d: f64) -> f64 {
     0.5 * (d * (alpha / (alpha + s)).ln() + q2 / (alpha + s))
 }
 
-/// Σ = (diag α + β G_AA)⁻¹ and μ = β Σ P_A for the active set.
+/// Takes one step on basis function `i`: sets its α (adding it if it is out), or deletes it
+/// (`None`).
+fn apply(active: &mut Vec<usize>, alpha: &mut Vec<f64>, in_active: &mut [usize], i: usize, new_alpha: Option<f64>) {
+    let here = in_active[i];
+    match (here != usize::MAX, new_alpha) {
+        (true, Some(a)) => alpha[here] = a,
+        (false, Some(a)) => {
+            in_active[i] = active.len();
+            active.push(i);
+            alpha.push(a);
+        }
+        (true, None) => {
+            active.remove(here);
+            alpha.remove(here);
+            in_active[i] = usize::MAX;
+            for (r, &j) in active.iter().enumerate() {
+                in_active[j] = r;
+            }
+        }
+        // A candidate outside the model is only ever added; nothing to do.
+        (false, None) => {}
+    }
+}
+
+/// Solves `L y = b` in place (forward substitution; `L` lower-triangular, row-major m x m).
+fn forward(l: &[f64], m: usize, y: &mut [f64]) {
+    for i in 0..m {
+        let row = &l[i * m..i * m + i];
+        let s: f64 = row.iter().zip(&y[..i]).map(|(a, b)| a * b).sum();
+        y[i] = (y[i] - s) / l[i * m + i];
+    }
+}
+
+/// Solves `Lᵀ x = y` in place (back substitution).
+fn backward(l: &[f64], m: usize, x: &mut [f64]) {
+    for i in (0..m).rev() {
+        x[i] /= l[i * m + i];
+        let xi = x[i];
+        for (k, v) in x[..i].iter_mut().enumerate() {
+            *v -= l[i * m + k] * xi;
+        }
+    }
+}
+
+/// The Cholesky factor L of Σ⁻¹ = diag α + β G_AA and μ = β Σ P_A for the active set. Σ itself
+/// is never formed: `φᵀ Σ φ = ‖L⁻¹ φ‖²`.
 fn posterior(
     active: &[usize],
     alpha: &[f64],
@@ -141,17 +204,19 @@ fn posterior(
     }
     let l = cholesky(&a, m)
         .ok_or_else(|| invalid("rvm", "an ill-conditioned posterior".into(), "a well-conditioned basis"))?;
-    let sigma = inverse_from_cholesky(&l, m);
     let mut mu = vec![0.0; m * outputs];
-    for r in 0..m {
-        for (c, &j) in active.iter().enumerate() {
-            let s = beta * sigma[r * m + c];
-            for k in 0..outputs {
-                mu[r * outputs + k] += s * p[j * outputs + k];
-            }
+    let mut col = vec![0.0; m];
+    for k in 0..outputs {
+        for (c, &j) in col.iter_mut().zip(active) {
+            *c = beta * p[j * outputs + k];
+        }
+        forward(&l, m, &mut col);
+        backward(&l, m, &mut col);
+        for (r, v) in col.iter().enumerate() {
+            mu[r * outputs + k] = *v;
         }
     }
-    Ok((sigma, mu))
+    Ok((l, mu))
 }
 
 /// Fits an RVM to `targets` (N x D, row-major) on the basis `phi` (N x B, row-major: the value of
@@ -176,7 +241,12 @@ pub fn fit(phi: &[f64], basis: usize, targets: &[f64], outputs: usize, options: 
         return Err(invalid("rvm data", "a non-finite value".into(), "finite basis and targets"));
     }
     let o = options;
-    if !(o.tolerance.is_finite() && o.tolerance > 0.0 && o.initial_noise_fraction > 0.0 && o.max_steps > 0) {
+    if !(o.tolerance.is_finite()
+        && o.tolerance > 0.0
+        && o.initial_noise_fraction > 0.0
+        && o.min_noise_fraction > 0.0
+        && o.max_steps > 0)
+    {
         return Err(invalid("rvm options", format!("{o:?}"), "positive tolerance, noise fraction and steps"));
     }
     let d = outputs as f64;
@@ -239,7 +309,7 @@ pub fn fit(phi: &[f64], basis: usize, targets: &[f64], outputs: usize, options: 
     }
     let variance = t2 / (n as f64 * d);
     let mut beta = 1.0 / (o.initial_noise_fraction * variance);
-    let beta_max = 1e8 / variance;
+    let beta_max = 1.0 / (o.min_noise_fraction * variance);
 
     // The first basis function: the best-aligned with the targets.
     let q2_of = |i: usize| p[i * outputs..(i + 1) * outputs].iter().map(|v| v * v).sum::<f64>();
@@ -258,7 +328,7 @@ pub fn fit(phi: &[f64], basis: usize, targets: &[f64], outputs: usize, options: 
     while steps < o.max_steps {
         steps += 1;
         let m = active.len();
-        let (sigma, mu) = posterior(&active, &alpha, beta, (&g, basis), (&p, outputs))?;
+        let (l, mu) = posterior(&active, &alpha, beta, (&g, basis), (&p, outputs))?;
         // Noise re-estimation.
         if o.noise_every > 0 && steps % o.noise_every == 0 {
             // ‖T − Φ_A μ‖² = ‖T‖² − 2 Σ μ·P_A + tr(μᵀ G_AA μ).
@@ -274,6 +344,7 @@ pub fn fit(phi: &[f64], basis: usize, targets: &[f64], outputs: usize, options: 
                     }
                 }
             }
+            let sigma = inverse_from_cholesky(&l, m);
             let gamma: f64 = (0..m).map(|r| 1.0 - alpha[r] * sigma[r * m + r]).sum();
             let dof = (n as f64 - gamma).max(1e-3);
             if e2 > 0.0 {
@@ -286,6 +357,8 @@ pub fn fit(phi: &[f64], basis: usize, targets: &[f64], outputs: usize, options: 
         }
         // S and Q for every candidate, from its row of G_{·A} (gathered contiguously) times Σ and μ.
         let mut best: Option<(f64, usize, Option<f64>)> = None;
+        let mut best_structural: Option<(f64, usize, Option<f64>)> = None;
+        let mut reestimated = vec![f64::NAN; m];
         let mut structural = f64::NEG_INFINITY;
         let mut max_dlog = 0.0f64;
         let mut ga = vec![0.0; m];
@@ -299,18 +372,17 @@ pub fn fit(phi: &[f64], basis: usize, targets: &[f64], outputs: usize, options: 
             for (v, &j) in ga.iter_mut().zip(&active) {
                 *v = gi[j];
             }
-            z.iter_mut().for_each(|v| *v = 0.0);
             q.copy_from_slice(&p[i * outputs..(i + 1) * outputs]);
             for (r, &c) in ga.iter().enumerate() {
-                for (zv, sv) in z.iter_mut().zip(&sigma[r * m..(r + 1) * m]) {
-                    *zv += c * sv;
-                }
                 // Q_i = β (P_i − G_iA μ).
                 for (qv, mv) in q.iter_mut().zip(&mu[r * outputs..(r + 1) * outputs]) {
                     *qv -= c * mv;
                 }
             }
-            let quad: f64 = z.iter().zip(&ga).map(|(a, b)| a * b).sum();
+            // φ_iᵀ Φ_A Σ Φ_Aᵀ φ_i = ‖L⁻¹ G_Ai‖².
+            z.copy_from_slice(&ga);
+            forward(&l, m, &mut z);
+            let quad: f64 = z.iter().map(|v| v * v).sum();
             let big_s = beta * gi[i] - beta * beta * quad;
             let here = in_active[i];
             let ai = if here != usize::MAX { alpha[here] } else { f64::INFINITY };
@@ -322,6 +394,7 @@ pub fn fit(phi: &[f64], basis: usize, targets: &[f64], outputs: usize, options: 
                 let a_new = d * s * s / theta;
                 if here != usize::MAX {
                     max_dlog = max_dlog.max((a_new / ai).ln().abs());
+                    reestimated[here] = a_new;
                     (share(a_new, s, q2, d) - share(ai, s, q2, d), Some(a_new))
                 } else {
                     let g = share(a_new, s, q2, d);
@@ -338,6 +411,28 @@ pub fn fit(phi: &[f64], basis: usize, targets: &[f64], outputs: usize, options: 
             if gain.is_finite() && best.is_none_or(|(g0, _, _)| gain > g0) {
                 best = Some((gain, i, new_alpha));
             }
+            let is_structural = here == usize::MAX || new_alpha.is_none();
+            if is_structural && gain.is_finite() && best_structural.is_none_or(|(g0, _, _)| gain > g0) {
+                best_structural = Some((gain, i, new_alpha));
+            }
+        }
+        if o.parallel_reestimate {
+            if structural < o.tolerance && max_dlog < 1e-3 {
+                converged = true;
+                break;
+            }
+            for (a, &r) in alpha.iter_mut().zip(&reestimated) {
+                if r.is_finite() {
+                    *a = r;
+                }
+            }
+            match best_structural {
+                Some((gain, i, new_alpha)) if gain >= o.tolerance => {
+                    apply(&mut active, &mut alpha, &mut in_active, i, new_alpha);
+                }
+                _ => {}
+            }
+            continue;
         }
         let Some((gain, i, new_alpha)) = best else {
             converged = true;
@@ -349,24 +444,7 @@ pub fn fit(phi: &[f64], basis: usize, targets: &[f64], outputs: usize, options: 
             converged = true;
             break;
         }
-        let here = in_active[i];
-        match (here != usize::MAX, new_alpha) {
-            (true, Some(a)) => alpha[here] = a,
-            (false, Some(a)) => {
-                in_active[i] = active.len();
-                active.push(i);
-                alpha.push(a);
-            }
-            (true, None) => {
-                active.remove(here);
-                alpha.remove(here);
-                in_active[i] = usize::MAX;
-                for (r, &j) in active.iter().enumerate() {
-                    in_active[j] = r;
-                }
-            }
-            (false, None) => unreachable!("a candidate outside the model is only ever added"),
-        }
+        apply(&mut active, &mut alpha, &mut in_active, i, new_alpha);
     }
     let m = active.len();
     let (_, mu) = posterior(&active, &alpha, beta, (&g, basis), (&p, outputs))?;
@@ -441,7 +519,8 @@ mod tests {
                 [2.0 * a - c, a + c]
             })
             .collect();
-        let options = RvmOptions { tolerance: 1e-9, centre_targets: false, ..RvmOptions::default() };
+        let options =
+            RvmOptions { tolerance: 1e-9, min_noise_fraction: 1e-12, centre_targets: false, ..RvmOptions::default() };
         let fit = fit(&phi, b, &ys, 2, &options).unwrap();
         for r in 0..xs.len() {
             let y = predict(&fit, &phi[r * b..(r + 1) * b], 2);

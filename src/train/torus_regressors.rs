@@ -20,7 +20,8 @@
 //!   curve.
 //! - **Kernel widths** are not given in the thesis: each regressor's σ is picked from a grid by the
 //!   error on held-out phases (trained on the even phases, tested on the odd ones), then the
-//!   regressor is refitted on every phase.
+//!   regressor is refitted on every phase (the widest σ within 5 % of the best error: the same
+//!   fit with fewer relevance vectors).
 
 use crate::error::{Error, Result};
 use crate::regress::RbfRegressor;
@@ -58,11 +59,11 @@ impl Default for TorusOptions {
         Self {
             views: 8,
             phases: 100,
-            pose_views: 16,
-            pose_phases: 50,
+            pose_views: 32,
+            pose_phases: 26,
             runs: [20, 24, 20],
             silhouette_sigmas: vec![0.05, 0.07, 0.1, 0.15, 0.2],
-            pose_sigmas: vec![0.2, 0.3, 0.45, 0.7, 1.0],
+            pose_sigmas: vec![0.3, 0.45, 0.7],
             render_height_px: 256,
         }
     }
@@ -271,7 +272,10 @@ fn fit(inputs: &[[f32; 3]], targets: &[Vec<f32>], sigma: f32) -> Result<RbfRegre
     let d = targets.first().map_or(0, Vec::len);
     let phi: Vec<f64> = inputs.iter().flat_map(|x| inputs.iter().map(move |c| kernel(gamma, *x, *c))).collect();
     let t: Vec<f64> = targets.iter().flatten().map(|&v| f64::from(v)).collect();
-    let f = rvm::fit(&phi, n, &t, d, &RvmOptions::default())?;
+    // The targets are noiseless (a mean cycle, rendered): a noise floor of 0.1 % of their variance
+    // (about 1 cm for poses and silhouettes) stops the RVM from keeping every training point to fit
+    // below what the renders resolve (a pixel is 0.7 cm).
+    let f = rvm::fit(&phi, n, &t, d, &RvmOptions { min_noise_fraction: 1e-3, ..RvmOptions::default() })?;
     let centres = f.relevant.iter().map(|&i| inputs[i]).collect();
     RbfRegressor::new(
         gamma,
@@ -301,6 +305,13 @@ fn rms_points(r: &RbfRegressor, inputs: &[[f32; 3]], targets: &[Vec<f32>], dims:
     Ok((sum / count.max(1) as f64).sqrt() as f32)
 }
 
+/// The widest σ whose held-out error is within 5 % of the best one's (wider kernels keep fewer
+/// relevance vectors for the same fit), with its error.
+fn parsimonious(tried: &[(f32, f32)]) -> Option<(f32, f32)> {
+    let best = tried.iter().map(|t| t.1).fold(f32::INFINITY, f32::min);
+    tried.iter().filter(|t| t.1 <= 1.05 * best).max_by(|a, b| a.0.total_cmp(&b.0)).copied()
+}
+
 /// Picks σ by the held-out error (even samples train, odd test), refits on all; returns the
 /// regressor and (σ, held-out RMS).
 fn select_and_fit(
@@ -314,14 +325,12 @@ fn select_and_fit(
     };
     let (train_x, train_t) = split(0);
     let (test_x, test_t) = split(1);
-    let mut best: Option<(f32, f32)> = None;
+    let mut tried = Vec::with_capacity(sigmas.len());
     for &sigma in sigmas {
         let r = fit(&train_x, &train_t, sigma)?;
-        let e = rms_points(&r, &test_x, &test_t, dims)?;
-        if best.is_none_or(|(_, b)| e < b) {
-            best = Some((sigma, e));
-        }
+        tried.push((sigma, rms_points(&r, &test_x, &test_t, dims)?));
     }
+    let best = parsimonious(&tried);
     let (sigma, err) = best.ok_or_else(|| invalid("sigmas", "none".into(), "at least one kernel width"))?;
     Ok((fit(inputs, targets, sigma)?, sigma, err))
 }
@@ -332,7 +341,11 @@ fn select_and_fit(
 /// # Errors
 /// [`Error::InvalidOption`] for options out of range or a cycle of fewer than 4 poses; render and
 /// fitting errors.
-pub fn train(mean_cycle: &[Pose3d], options: &TorusOptions) -> Result<(TorusModel, Vec<FitReport>)> {
+pub fn train(
+    mean_cycle: &[Pose3d],
+    options: &TorusOptions,
+    progress: &mut dyn FnMut(&FitReport),
+) -> Result<(TorusModel, Vec<FitReport>)> {
     let o = options;
     if mean_cycle.len() < 4 {
         return Err(invalid("mean cycle", format!("{} poses", mean_cycle.len()), "a cycle of 4+ poses"));
@@ -366,6 +379,7 @@ pub fn train(mean_cycle: &[Pose3d], options: &TorusOptions) -> Result<(TorusMode
             held_out_rms_m: err,
             between_views_rms_m: None,
         });
+        progress(&reports[reports.len() - 1]);
         views.push(ViewModel { theta_rad: theta, silhouette });
     }
     // The pose: every phase at every pose view, phase-major so that the even/odd split holds out
@@ -394,13 +408,11 @@ pub fn train(mean_cycle: &[Pose3d], options: &TorusOptions) -> Result<(TorusMode
         };
         let (tx, tt) = pick(0);
         let (vx, vt) = pick(1);
-        let mut best: Option<(f32, f32)> = None;
+        let mut tried = Vec::with_capacity(o.pose_sigmas.len());
         for &s in &o.pose_sigmas {
-            let e = rms_points(&fit(&tx, &tt, s)?, &vx, &vt, 3)?;
-            if best.is_none_or(|(_, b)| e < b) {
-                best = Some((s, e));
-            }
+            tried.push((s, rms_points(&fit(&tx, &tt, s)?, &vx, &vt, 3)?));
         }
+        let best = parsimonious(&tried);
         let (s, e) = best.ok_or_else(|| invalid("pose sigmas", "none".into(), "at least one kernel width"))?;
         (fit(&inputs, &targets, s)?, s, e)
     };
@@ -425,6 +437,7 @@ pub fn train(mean_cycle: &[Pose3d], options: &TorusOptions) -> Result<(TorusMode
         held_out_rms_m: err,
         between_views_rms_m: Some(between),
     });
+    progress(&reports[reports.len() - 1]);
     let landmarks: usize = o.runs.iter().sum();
     let model = TorusModel::new(landmarks, (o.runs[0], o.runs[0] + o.runs[1]), pose, views)?;
     Ok((model, reports))
@@ -535,7 +548,7 @@ mod tests {
             pose_sigmas: vec![0.7],
             render_height_px: 96,
         };
-        let (model, reports) = train(&cycle, &options).unwrap();
+        let (model, reports) = train(&cycle, &options, &mut |_| {}).unwrap();
         assert_eq!(model.views().len(), 4);
         assert_eq!(reports.len(), 5);
         for r in &reports {

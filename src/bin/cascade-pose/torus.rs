@@ -57,12 +57,11 @@ pub fn train_torus(args: &[String]) -> Result<(), String> {
         mean.subjects,
         start.elapsed().as_secs_f32()
     );
-    let (model, reports) = torus_regressors::train(&cycle, &options).map_err(|e| e.to_string())?;
     println!(
         "{:<16} {:>6} {:>10} {:>16} {:>22}",
         "regressor", "sigma", "relevant", "held-out RMS cm", "between views RMS cm"
     );
-    for r in &reports {
+    let mut report = |r: &torus_regressors::FitReport| {
         let between = r.between_views_rms_m.map_or("-".to_string(), |v| format!("{:.2}", 100.0 * v));
         println!(
             "{:<16} {:>6.2} {:>5}/{:<4} {:>16.2} {:>22}",
@@ -73,7 +72,9 @@ pub fn train_torus(args: &[String]) -> Result<(), String> {
             100.0 * r.held_out_rms_m,
             between
         );
-    }
+        eprintln!("  ({:.1} s)", start.elapsed().as_secs_f32());
+    };
+    let (model, _) = torus_regressors::train(&cycle, &options, &mut report).map_err(|e| e.to_string())?;
     let bytes = blob::to_bytes(&model).map_err(|e| e.to_string())?;
     // A loaded blob must be the model written.
     if blob::from_bytes(&bytes).map_err(|e| e.to_string())? != model {
