@@ -190,6 +190,78 @@ impl Calibration {
     }
 }
 
+/// The 3 x 4 camera matrix of a calibrated scene, world metres (X, Y on the ground, Z up) to image
+/// pixels, assembled from H_g and H_h: for a camera `P = [p1 p2 p3 p4]`, `H_g ~ [p1 p2 p4]` and
+/// `H_h ~ [p1 p2 p4 + h p3]` for the head plane at height h. H_h's scale is matched to H_g's on their
+/// first two columns (least squares), then `p3 = (c H_h[:, 2] - H_g[:, 2]) / h`. Signed so that the
+/// ground points of the calibration have w > 0 (in front of the camera).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SceneCamera {
+    /// Row-major 3 x 4.
+    p: [[f32; 4]; 3],
+    centre: [f32; 3],
+}
+
+impl SceneCamera {
+    /// The camera of `calibration`, which needs its head plane.
+    ///
+    /// # Errors
+    /// [`Error::InvalidOption`] for a calibration without head pairs, or one whose planes give a
+    /// camera without a finite centre.
+    pub fn from_calibration(calibration: &Calibration) -> Result<Self> {
+        let Some((hh, height)) = calibration.head() else {
+            return Err(invalid(
+                "no head plane".into(),
+                "head pairs and head_height_m: the tracker needs heights in metres",
+            ));
+        };
+        let g = calibration.ground().matrix();
+        let k = hh.matrix();
+        let c =
+            (k.x_axis.dot(g.x_axis) + k.y_axis.dot(g.y_axis)) / (k.x_axis.length_squared() + k.y_axis.length_squared());
+        let p3 = (c * k.z_axis - g.z_axis) / height;
+        let mut cols = [g.x_axis, g.y_axis, p3, g.z_axis];
+        // In front: the mean ground point of the document has w > 0.
+        let n = calibration.doc().ground.len().max(1) as f64;
+        let (mx, my) =
+            calibration.doc().ground.iter().fold((0.0, 0.0), |(a, b), q| (a + q.world[0] / n, b + q.world[1] / n));
+        if (cols[0] * mx + cols[1] * my + cols[3]).z < 0.0 {
+            cols = cols.map(|v| -v);
+        }
+        // Scale to a unit norm (f32 from here on).
+        let norm = cols.iter().map(|v| v.length_squared()).sum::<f64>().sqrt();
+        let cols = cols.map(|v| v / norm);
+        let m = glam::DMat3::from_cols(cols[0], cols[1], cols[2]);
+        let centre = -(m.inverse() * cols[3]);
+        if !(centre.is_finite() && m.determinant().abs() > 1e-15) {
+            return Err(invalid("a degenerate camera".into(), "ground and head planes of a real camera"));
+        }
+        let p = std::array::from_fn(|r| std::array::from_fn(|col| cols[col][r] as f32));
+        Ok(Self { p, centre: centre.as_vec3().to_array() })
+    }
+
+    /// The matrix, row-major.
+    pub fn matrix(&self) -> &[[f32; 4]; 3] {
+        &self.p
+    }
+
+    /// The camera centre in world metres.
+    pub fn centre(&self) -> [f32; 3] {
+        self.centre
+    }
+
+    /// The homogeneous image of the homogeneous world point `w`.
+    pub fn apply(&self, w: [f32; 4]) -> [f32; 3] {
+        std::array::from_fn(|r| self.p[r].iter().zip(&w).map(|(a, b)| a * b).sum())
+    }
+
+    /// The pixel of world point (X, Y, Z); `None` behind the camera.
+    pub fn project(&self, x: f32, y: f32, z: f32) -> Option<[f32; 2]> {
+        let h = self.apply([x, y, z, 1.0]);
+        (h[2] > 1e-9).then(|| [h[0] / h[2], h[1] / h[2]])
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -239,6 +311,28 @@ mod tests {
             r#"{{"version": 1, "image": {{"width": 768, "height": 576}}, "ground": [{}]{extra}}}"#,
             ground.join(", ")
         )
+    }
+
+    /// The camera matrix from H_g and H_h projects any world point, on neither plane, where the
+    /// real camera does, and its centre is the camera's.
+    #[test]
+    fn the_scene_camera_reprojects_points_off_both_planes() {
+        let c = camera();
+        let cal = Calibration::from_json(&doc(true, false)).unwrap();
+        let sc = SceneCamera::from_calibration(&cal).unwrap();
+        for &(x, y, z) in &[(0.0, 0.0, 0.9), (3.0, -1.0, 0.3), (-1.0, 4.0, 2.2), (2.0, 2.0, 0.0)] {
+            let want = image(&c, x, y, z);
+            let got = sc.project(x as f32, y as f32, z as f32).unwrap();
+            assert!((got[0] as f64 - want[0]).hypot(got[1] as f64 - want[1]) < 0.05, "{got:?} vs {want:?}");
+        }
+        let centre = Vec3::from_array(sc.centre());
+        assert!((centre - c.position()).length() < 0.01, "{centre} vs {}", c.position());
+        // Behind the camera: None.
+        let behind = c.position() + 5.0 * (c.position() - Vec3::new(1.0, 2.0, 0.0)).normalize();
+        assert!(sc.project(behind.x, behind.y, behind.z).is_none());
+        // Without a head plane: a named error.
+        let ground_only = Calibration::from_json(&doc(false, true)).unwrap();
+        assert!(SceneCamera::from_calibration(&ground_only).is_err());
     }
 
     #[test]

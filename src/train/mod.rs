@@ -60,5 +60,6 @@ pub mod sheets;
 pub mod svm;
 pub mod torus_regressors;
 pub mod verifier;
+pub mod walk_scenes;
 
 pub use crate::rng;
