@@ -9,6 +9,7 @@
 //! cascade-pose train torus --out FILE [--data DIR] ...             the tracker's torus model (--features train)
 //! cascade-pose eval classes --model FILE [--data DIR] ...          its accuracy on held-out crops
 //! cascade-pose eval sets --out DIR [--data DIR]                    held-out annotation files (pose-set JSON)
+//! cascade-pose eval tracker [--particles N,N...] ...                the particle filter on rendered walks
 //! cascade-pose eval --annotations A.json --predictions P.json      AP, detection rate, FP/image, PCK
 //! cascade-pose detect IMAGES... --model FILE --json OUT.json       people and poses in images
 //! cascade-pose detect --from A.json --model FILE --json OUT.json   ... in the images of an annotation file
@@ -57,8 +58,8 @@ pub(crate) const USAGE: &str = "usage:
       (and K jittered copies of each, default 0: scaled up to 1.1 times either way, moved up to 4 px) against its background windows and the detector's false detections on the INRIA training
       backgrounds and the TUD training photos, mined again after each of PASSES (default 4) retrainings;
       prints false positives per held-out background image after each (needs --features train)
-  cascade-pose train torus --out FILE [--data DIR] [--views V (8)] [--phases P (100)] [--pose-views V (16)] [--pose-phases P (50)]
-                           [--landmarks A,B,C (20,24,20)]
+  cascade-pose train torus --out FILE [--data DIR] [--views V (8)] [--phases P (100)]
+                           [--pose-views V (32)] [--pose-phases P (26)] [--landmarks A,B,C (20,24,20)]
       the tracker's torus model (thesis sect. 5.2): the mean walking cycle of the mocap walks rendered
       from V level views, each silhouette cut into A + B + C contour landmarks, and RVM regressors from
       the pose-viewpoint torus to every view's landmarks and 2D joints and to the oriented 3D pose;
@@ -69,6 +70,13 @@ pub(crate) const USAGE: &str = "usage:
       held-out accuracy of a cascades blob (or of cascades trained in this run, timed) on rendered and
       real (TUD) test crops, per n_h and n_c; with --baselines, next to one-vs-all SVMs, a random
       forest and PSH trained in the same run on the same crops (needs --features train)
+  cascade-pose eval tracker [--model models/torus-v1.bin] [--particles 20,50,100,200,500,1000,2000] [--runs R (3)]
+                            [--frames F (100)] [--viterbi-max N (1000)] [--data DIR]
+      the calibrated particle filter on six rendered walks (CMU subjects' gaits, sampled bodies) seen by a
+      camera 35° down, started from the true ground point of the first frame: lost tracks, valid
+      localisations and ms per frame against the number of particles for homographic and similarity
+      alignment, and the 2D pose error of the best particle and of each estimator (the Viterbi ones up to
+      N particles) (thesis tables 5.2-5.4) (needs --features train)
   cascade-pose eval sets --out DIR [--data DIR]
       write the held-out annotation files, pose-set JSON with absolute image paths: tud-test.json (the
       held-out TUD sequences), lsp-test.json (LSP im1001-im2000) and inria-neg-test.json (the held-out
@@ -90,10 +98,14 @@ pub(crate) const USAGE: &str = "usage:
       enlarged) (needs --features train for the image decoders; the model must be trained with
       --background)
   cascade-pose track [FRAMES...] [--from A.json] --model FILE --json OUT.json [--fps F] [detect's options]
+                     [--calibration C.json [--torus FILE] [--particles N]]
       the images as consecutive frames (in the order given, at F frames per second, default 25):
       detect's output with tracking by detection (a Kalman filter per person, greedy IoU matching):
       every person has an `id`, stable while the track lasts, and the filtered box and smoothed
-      joints (--calibration, the calibrated particle filter, is not built yet) (needs --features train)
+      joints; with --calibration C.json (the format of geometry::calibration, head points needed) the
+      calibrated particle filter instead (thesis ch. 5: --particles N per person, default 500, on the
+      torus model --torus FILE, default models/torus-v1.bin), started from the detections: each person
+      gets an id, the Monte Carlo estimate's joints and box, θ, µ and `ground_m` (needs --features train)
   cascade-pose version";
 
 fn main() -> ExitCode {
@@ -176,8 +188,9 @@ fn eval(args: &[String]) -> Result<(), String> {
     match args.first().map(String::as_str) {
         Some("classes") => classifier::eval_classes(&args[1..]),
         Some("sets") => scores::eval_sets(&args[1..]),
+        Some("tracker") => tracking::eval_tracker(&args[1..]),
         Some(flag) if flag.starts_with("--") => scores::eval_scores(args),
-        Some(other) => Err(format!("unknown evaluation verb `{other}` (known: classes, sets, --annotations)")),
+        Some(other) => Err(format!("unknown evaluation verb `{other}` (known: classes, sets, tracker, --annotations)")),
         None => Err(USAGE.to_string()),
     }
 }
@@ -217,6 +230,10 @@ mod verifier;
 #[cfg(feature = "train")]
 #[path = "cascade-pose/torus.rs"]
 mod torus;
+
+#[cfg(feature = "train")]
+#[path = "cascade-pose/tracking.rs"]
+mod tracking;
 
 #[cfg(feature = "train")]
 fn train_data(args: &[String]) -> Result<(), String> {

@@ -91,6 +91,108 @@ fn tracked_person(t: &cascade_pose::track::by_detection::Track) -> Person {
     }
 }
 
+/// `track --calibration`: the particle filter of [`cascade_pose::track::particle`] in the calibrated
+/// scene, started from detections (a detection whose feet are more than 0.7 m from every tracked
+/// person starts one, with θ within 45° of the detector's), a person dropped when their estimate
+/// leaves the frame or no detection has been within 1 m of it for 50 frames.
+struct Calibrated {
+    tracker: cascade_pose::track::particle::ParticleTracker,
+    ground: cascade_pose::geometry::homography::Homography,
+    /// Frames since a detection was near each person, by id.
+    unseen: Vec<(u32, usize)>,
+}
+
+impl Calibrated {
+    fn new(calibration: &Path, torus: &Path, particles: usize) -> Result<Self, String> {
+        use cascade_pose::geometry::calibration::{Calibration, SceneCamera};
+        use cascade_pose::track::particle::{ParticleOptions, ParticleTracker};
+        let text = std::fs::read_to_string(calibration).map_err(|e| format!("{}: {e}", calibration.display()))?;
+        let cal = Calibration::from_json(&text).map_err(|e| format!("{}: {e}", calibration.display()))?;
+        let camera = SceneCamera::from_calibration(&cal).map_err(|e| format!("{}: {e}", calibration.display()))?;
+        let bytes = std::fs::read(torus).map_err(|e| format!("{}: {e}", torus.display()))?;
+        let model = cascade_pose::model::torus::from_bytes(&bytes).map_err(|e| format!("{}: {e}", torus.display()))?;
+        let options = ParticleOptions { particles, ..ParticleOptions::default() };
+        let tracker = ParticleTracker::new(model, camera, options).map_err(|e| e.to_string())?;
+        Ok(Self { tracker, ground: cal.ground().inverse(), unseen: Vec::new() })
+    }
+
+    fn step(
+        &mut self,
+        gray: &GrayImage,
+        t: f64,
+        found: &[cascade_pose::detect::Detection],
+    ) -> Result<Vec<Person>, String> {
+        use cascade_pose::track::particle::Estimator;
+        // Ground points of the detections' feet.
+        let feet: Vec<([f32; 2], f32)> = found
+            .iter()
+            .filter_map(|d| {
+                let b = d.bbox;
+                let g = self.ground.apply([f64::from(0.5 * (b[0] + b[2])), f64::from(b[3])])?;
+                Some(([g[0] as f32, g[1] as f32], d.theta_rad))
+            })
+            .collect();
+        self.tracker.update(gray, t).map_err(|e| e.to_string())?;
+        let (w, h) = (gray.width() as f32, gray.height() as f32);
+        let mut drop = Vec::new();
+        for p in self.tracker.people() {
+            let Some(e) = p.estimate(Estimator::MonteCarlo) else { continue };
+            let near = feet.iter().any(|(g, _)| (g[0] - e.state.x).hypot(g[1] - e.state.y) < 1.0);
+            let entry = match self.unseen.iter_mut().find(|u| u.0 == p.id()) {
+                Some(u) => u,
+                None => {
+                    self.unseen.push((p.id(), 0));
+                    self.unseen.last_mut().ok_or("no entry")?
+                }
+            };
+            entry.1 = if near { 0 } else { entry.1 + 1 };
+            let f = e.joints_2d[cascade_pose::skeleton::Joint::LeftAnkle.index()];
+            let outside = !(f[0] >= 0.0 && f[1] >= 0.0 && f[0] < w && f[1] < h);
+            if outside || entry.1 > 50 {
+                drop.push(p.id());
+            }
+        }
+        for id in drop {
+            self.tracker.remove(id);
+            self.unseen.retain(|u| u.0 != id);
+        }
+        let mut added: Vec<[f32; 2]> = Vec::new();
+        for (g, theta) in feet {
+            let near = |x: f32, y: f32| (g[0] - x).hypot(g[1] - y) < 0.7;
+            let taken = self
+                .tracker
+                .people()
+                .iter()
+                .any(|p| p.estimate(Estimator::MonteCarlo).is_some_and(|e| near(e.state.x, e.state.y)))
+                || added.iter().any(|a| near(a[0], a[1]));
+            if !taken && self.tracker.people().len() < cascade_pose::track::particle::MAX_PEOPLE {
+                self.tracker.add_person(g, theta, std::f32::consts::FRAC_PI_4, 0.2).map_err(|e| e.to_string())?;
+                added.push(g);
+            }
+        }
+        Ok(self
+            .tracker
+            .people()
+            .iter()
+            .filter_map(|p| {
+                let e = p.estimate(Estimator::MonteCarlo)?;
+                let mut extra = Map::new();
+                extra.insert("id".into(), json!(p.id()));
+                extra.insert("theta_rad".into(), json!(e.state.theta));
+                extra.insert("mu".into(), json!(e.state.mu));
+                extra.insert("ground_m".into(), json!([e.state.x, e.state.y]));
+                extra.insert("still".into(), json!(p.is_still()));
+                Some(Person {
+                    bbox: Some(e.bbox),
+                    score: Some(1.0),
+                    joints: e.joints_2d.iter().map(|j| [j[0], j[1], 1.0]).collect(),
+                    extra,
+                })
+            })
+            .collect())
+    }
+}
+
 fn run(args: &[String], tracking: bool) -> Result<(), String> {
     use cascade_pose::track::by_detection::{Tracker, TrackerOptions};
     let verb = if tracking { "track" } else { "detect" };
@@ -102,6 +204,9 @@ fn run(args: &[String], tracking: bool) -> Result<(), String> {
     // (file to open, `file` string of the output): the same for positional images; for --from, the
     // annotation's string, opened relative to its document's folder when it is relative.
     let mut images: Vec<(PathBuf, String)> = Vec::new();
+    let mut calibration: Option<PathBuf> = None;
+    let mut torus = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/models/torus-v1.bin"));
+    let mut particles = 500usize;
     let mut it = args.iter();
     while let Some(a) = it.next() {
         match a.as_str() {
@@ -122,10 +227,10 @@ fn run(args: &[String], tracking: bool) -> Result<(), String> {
                 }
             }
             "--calibration" if tracking => {
-                return Err("track --calibration: the calibrated (particle filter) tracker is not built yet; \
-                            without it, track follows people in the image plane"
-                    .into())
+                calibration = Some(PathBuf::from(it.next().ok_or("--calibration needs a JSON file")?))
             }
+            "--torus" if tracking => torus = PathBuf::from(it.next().ok_or("--torus needs a model file")?),
+            "--particles" if tracking => particles = value(a, it.next())?,
             flag if detector_option(flag, &mut it, &mut options)? => {}
             flag if flag.starts_with("--") => return Err(format!("unknown option `{flag}`\n{}", crate::USAGE)),
             file => images.push((PathBuf::from(file), file.to_string())),
@@ -144,6 +249,10 @@ fn run(args: &[String], tracking: bool) -> Result<(), String> {
     if let Some(d) = &draw_dir {
         std::fs::create_dir_all(d).map_err(|e| format!("{}: {e}", d.display()))?;
     }
+    let mut calibrated = match &calibration {
+        Some(c) => Some(Calibrated::new(c, &torus, particles)?),
+        None => None,
+    };
     let mut set = PoseSet::new();
     let mut gray = GrayImage::default();
     let mut found = Vec::with_capacity(options.max_people);
@@ -169,12 +278,18 @@ fn run(args: &[String], tracking: bool) -> Result<(), String> {
             });
             continue;
         }
-        if tracking {
+        let calibrated_people = match calibrated.as_mut() {
+            Some(c) => Some(c.step(&gray, frame as f64 / fps, &found)?),
+            None => None,
+        };
+        if tracking && calibrated_people.is_none() {
             // Frames at `fps`, in the order given.
             tracker.update(&found, frame as f64 * 1000.0 / fps, &mut tracks).map_err(|e| e.to_string())?;
         }
         let ms = t.elapsed().as_secs_f64() * 1000.0;
-        let people: Vec<Person> = if tracking {
+        let people: Vec<Person> = if let Some(p) = calibrated_people {
+            p
+        } else if tracking {
             tracks.iter().map(tracked_person).collect()
         } else {
             found
