@@ -91,6 +91,42 @@ fn to_index(name: &'static str, v: f64) -> Result<usize, JsError> {
     }
 }
 
+/// Copies the RGBA bytes of a JS frame (an `ImageData` or `{data, width, height}`) into `rgba`, the
+/// one copy into wasm memory, and returns its size; `what` names the call in errors.
+fn copy_rgba(frame: &JsValue, rgba: &mut Vec<u8>, what: &str) -> Result<(usize, usize), JsError> {
+    const SHAPE: &str =
+        "an ImageData or {data, width, height} with data a Uint8Array or Uint8ClampedArray of RGBA bytes";
+    if !frame.is_object() {
+        return Err(JsError::new(&format!("{what}: frame must be {SHAPE}")));
+    }
+    let number = |key: &'static str| {
+        property(frame, key)
+            .as_f64()
+            .ok_or_else(|| JsError::new(&format!("{what}: frame.{key} must be a number; frame must be {SHAPE}")))
+            .and_then(|v| to_index(key, v))
+    };
+    let (w, h) = (number("width")?, number("height")?);
+    crate::image::check_frame_size(w, h).map_err(js_error)?;
+    let data = property(frame, "data");
+    let bytes = if let Some(a) = data.dyn_ref::<js_sys::Uint8ClampedArray>() {
+        js_sys::Uint8Array::new_with_byte_offset_and_length(&a.buffer(), a.byte_offset(), a.length())
+    } else if let Some(a) = data.dyn_ref::<js_sys::Uint8Array>() {
+        a.clone()
+    } else {
+        return Err(JsError::new(&format!(
+            "{what}: frame.data must be a Uint8Array or Uint8ClampedArray; frame must be {SHAPE}"
+        )));
+    };
+    let expected = w * h * 4;
+    if bytes.length() as usize != expected {
+        let e = crate::Error::BufferLength { width: w, height: h, expected, actual: bytes.length() as usize };
+        return Err(js_error(e));
+    }
+    rgba.resize(expected, 0);
+    bytes.copy_to(rgba);
+    Ok((w, h))
+}
+
 /// Milliseconds spent in each stage of the last `process()`.
 #[derive(Debug, Default, Clone, Copy, Serialize)]
 struct StageMs {
@@ -341,6 +377,36 @@ export interface Track {
   velocity: [number, number];
   /** Frames since the track started. */
   age: number;
+}
+
+/** One person of `CalibratedTracker.update`: the estimate of the particle filter. */
+export interface CalibratedPerson {
+  id: number;
+  /** Ground position (X, Y), metres in the calibration's frame. */
+  ground: [number, number];
+  /** Viewpoint θ, radians: the camera's azimuth around the person (0: in front). */
+  viewpoint: number;
+  /** Gait phase µ in [0, 1). */
+  phase: number;
+  /** Bounds of the projected silhouette, px. */
+  box: [number, number, number, number];
+  keypoints: Keypoint[];
+  /** World joints, metres (Z up). */
+  keypoints3D: Keypoint3D[];
+  /** Standing still: matched with the upper body only. */
+  still: boolean;
+}
+
+/** Options of `CalibratedTracker.fromBytes`; every one optional. */
+export interface CalibratedTrackerOptions {
+  /** Particles per person (500), 1 to 20,000. */
+  particles?: number;
+  /** Seed of the filter's draws (1). */
+  seed?: number;
+  /** "homography" (the vertical-plane homography, default) or "similarity". */
+  alignment?: "homography" | "similarity";
+  /** The estimate reported: "mc" (Monte Carlo mean, default) or "map". */
+  estimator?: "mc" | "map";
 }
 
 /** Milliseconds of each stage of the last `PoseDetector.detect()`. */
@@ -756,39 +822,7 @@ impl PoseDetector {
     /// Checks `frame` (`{data, width, height}`) and copies its bytes into the input buffer; on an
     /// error the detector is unchanged.
     fn copy_frame(&mut self, frame: &JsValue) -> Result<(), JsError> {
-        const SHAPE: &str =
-            "an ImageData or {data, width, height} with data a Uint8Array or Uint8ClampedArray of RGBA bytes";
-        if !frame.is_object() {
-            return Err(JsError::new(&format!("detect(frame): frame must be {SHAPE}")));
-        }
-        let number = |key: &'static str| {
-            property(frame, key)
-                .as_f64()
-                .ok_or_else(|| {
-                    JsError::new(&format!("detect(frame): frame.{key} must be a number; frame must be {SHAPE}"))
-                })
-                .and_then(|v| to_index(key, v))
-        };
-        let (w, h) = (number("width")?, number("height")?);
-        crate::image::check_frame_size(w, h).map_err(js_error)?;
-        let data = property(frame, "data");
-        let bytes = if let Some(a) = data.dyn_ref::<js_sys::Uint8ClampedArray>() {
-            js_sys::Uint8Array::new_with_byte_offset_and_length(&a.buffer(), a.byte_offset(), a.length())
-        } else if let Some(a) = data.dyn_ref::<js_sys::Uint8Array>() {
-            a.clone()
-        } else {
-            return Err(JsError::new(&format!(
-                "detect(frame): frame.data must be a Uint8Array or Uint8ClampedArray; frame must be {SHAPE}"
-            )));
-        };
-        let expected = w * h * 4;
-        if bytes.length() as usize != expected {
-            let e = crate::Error::BufferLength { width: w, height: h, expected, actual: bytes.length() as usize };
-            return Err(js_error(e));
-        }
-        self.rgba.resize(expected, 0);
-        bytes.copy_to(&mut self.rgba);
-        self.size = (w, h);
+        self.size = copy_rgba(frame, &mut self.rgba, "detect(frame)")?;
         Ok(())
     }
 
@@ -1022,5 +1056,179 @@ impl Calibration {
     #[wasm_bindgen(js_name = toJson)]
     pub fn to_json(&self) -> String {
         self.core.to_json()
+    }
+}
+
+/// Options of `CalibratedTracker.fromBytes`; every field optional.
+#[derive(Debug, Default, Deserialize)]
+#[serde(rename_all = "camelCase")]
+struct JsParticleOptions {
+    particles: Option<f64>,
+    seed: Option<f64>,
+    alignment: Option<String>,
+    estimator: Option<String>,
+}
+
+impl JsParticleOptions {
+    const KEYS: &'static [&'static str] = &["particles", "seed", "alignment", "estimator"];
+}
+
+/// One person of `CalibratedTracker.update`.
+#[derive(Debug, Serialize)]
+#[serde(rename_all = "camelCase")]
+struct JsCalibratedPerson {
+    id: u32,
+    /// Ground position, metres.
+    ground: [f32; 2],
+    viewpoint: f32,
+    phase: f32,
+    #[serde(rename = "box")]
+    bbox: [f32; 4],
+    keypoints: Vec<JsKeypoint>,
+    keypoints3_d: Vec<JsKeypoint3d>,
+    still: bool,
+}
+
+/// The calibrated particle filter of thesis ch. 5 (`src/track/particle.rs`): each person's ground
+/// position, viewpoint and gait phase tracked by particles that project the torus model's
+/// silhouettes into the frame through the scene's calibration and match them with its edges and
+/// foreground.
+///
+/// ```text
+/// const t = CalibratedTracker.fromBytes(torusBytes, calibrationJson, {particles: 500, seed: 1});
+/// const id = t.addPerson(x, y, thetaRad, 0.2);     // start a person at ground point (x, y) metres
+/// const people = t.update(imageData, performance.now());  // [{id, ground, viewpoint, phase, box, keypoints, keypoints3D, still}]
+/// ```
+#[wasm_bindgen]
+pub struct CalibratedTracker {
+    core: crate::track::particle::ParticleTracker,
+    estimator: crate::track::particle::Estimator,
+    rgba: Vec<u8>,
+    gray: GrayImage,
+    clock: Clock,
+    last_ms: f64,
+}
+
+#[wasm_bindgen]
+impl CalibratedTracker {
+    /// `CalibratedTracker.fromBytes(torusModelBytes, calibrationJson, options)`: options
+    /// `particles` (per person, default 500), `seed` (1), `alignment` ("homography" or
+    /// "similarity") and `estimator` ("mc", "map"; the reported pose). Throws for a bad torus blob,
+    /// a calibration the core rejects or one without head points (heights need them), or bad options.
+    #[wasm_bindgen(js_name = fromBytes)]
+    pub fn from_bytes(
+        model: &[u8],
+        calibration: &str,
+        #[wasm_bindgen(unchecked_param_type = "CalibratedTrackerOptions")] options: Option<js_sys::Object>,
+    ) -> Result<CalibratedTracker, JsError> {
+        use crate::track::particle::{Alignment, Estimator, ParticleOptions, ParticleTracker};
+        let o: JsParticleOptions = js_options(
+            options.map_or(JsValue::UNDEFINED, JsValue::from),
+            JsParticleOptions::KEYS,
+            "CalibratedTracker",
+        )?;
+        let model = crate::model::torus::from_bytes(model).map_err(js_error)?;
+        let cal = crate::geometry::calibration::Calibration::from_json(calibration).map_err(js_error)?;
+        let camera = crate::geometry::calibration::SceneCamera::from_calibration(&cal).map_err(js_error)?;
+        let mut options = ParticleOptions::default();
+        if let Some(n) = o.particles {
+            options.particles = to_index("particles", n)?;
+        }
+        if let Some(seed) = o.seed {
+            options.seed = to_index("seed", seed)? as u64;
+        }
+        options.alignment = match o.alignment.as_deref() {
+            None | Some("homography") => Alignment::Homography,
+            Some("similarity") => Alignment::Similarity,
+            Some(other) => return Err(JsError::new(&format!("alignment `{other}`: homography or similarity"))),
+        };
+        let estimator = match o.estimator.as_deref() {
+            None | Some("mc") => Estimator::MonteCarlo,
+            Some("map") => Estimator::Map,
+            Some(other) => return Err(JsError::new(&format!("estimator `{other}`: mc or map"))),
+        };
+        let core = ParticleTracker::new(model, camera, options).map_err(js_error)?;
+        Ok(Self { core, estimator, rgba: Vec::new(), gray: GrayImage::default(), clock: Clock::new(), last_ms: 0.0 })
+    }
+
+    /// Starts a person at ground point (x, y) metres, viewpoint within ± `thetaSpreadRad` of
+    /// `thetaRad` (π: anywhere), position within `spreadM`. Returns the id. Throws for non-finite
+    /// values or past 32 people.
+    #[wasm_bindgen(js_name = addPerson)]
+    pub fn add_person(
+        &mut self,
+        x_m: f32,
+        y_m: f32,
+        theta_rad: f32,
+        theta_spread_rad: f32,
+        spread_m: f32,
+    ) -> Result<u32, JsError> {
+        self.core.add_person([x_m, y_m], theta_rad, theta_spread_rad, spread_m).map_err(js_error)
+    }
+
+    /// Stops tracking person `id`.
+    pub fn remove(&mut self, id: u32) {
+        self.core.remove(id);
+    }
+
+    /// Reads `frame` at `timestampMs` (a monotonic clock) and returns every person's estimate.
+    /// Throws for a bad frame or a timestamp that is not after the last one; nothing changes then.
+    #[wasm_bindgen(unchecked_return_type = "CalibratedPerson[]")]
+    pub fn update(&mut self, frame: JsFrame, timestamp_ms: f64) -> Result<JsValue, JsError> {
+        let t0 = self.clock.now_ms();
+        let (w, h) = copy_rgba(frame.as_ref(), &mut self.rgba, "update(frame)")?;
+        let view = RgbaView::new(&self.rgba, w, h).map_err(js_error)?;
+        self.gray.resize(w, h).map_err(js_error)?;
+        self.gray.set_from_rgba(&view);
+        self.core.update(&self.gray, timestamp_ms / 1000.0).map_err(js_error)?;
+        self.last_ms = self.clock.now_ms() - t0;
+        let people: Vec<JsCalibratedPerson> = self
+            .core
+            .people()
+            .iter()
+            .filter_map(|p| {
+                let e = p.estimate(self.estimator)?;
+                Some(JsCalibratedPerson {
+                    id: p.id(),
+                    ground: [e.state.x, e.state.y],
+                    viewpoint: e.state.theta,
+                    phase: e.state.mu,
+                    bbox: e.bbox,
+                    keypoints: (0..JOINT_NAMES.len())
+                        .map(|j| JsKeypoint {
+                            name: JOINT_NAMES[j],
+                            x: e.joints_2d[j][0],
+                            y: e.joints_2d[j][1],
+                            score: 1.0,
+                        })
+                        .collect(),
+                    keypoints3_d: (0..JOINT_NAMES.len())
+                        .map(|j| {
+                            let [x, y, z] = e.joints_3d[j];
+                            JsKeypoint3d { name: JOINT_NAMES[j], x, y, z }
+                        })
+                        .collect(),
+                    still: p.is_still(),
+                })
+            })
+            .collect();
+        serde_wasm_bindgen::to_value(&people).map_err(serde_error)
+    }
+
+    /// Forgets every person and the background model; ids keep counting up.
+    pub fn reset(&mut self) {
+        self.core.reset();
+    }
+
+    /// Milliseconds the last `update()` took (frame copy, evidence and every person's filter).
+    #[wasm_bindgen(getter, js_name = lastMs)]
+    pub fn last_ms(&self) -> f64 {
+        self.last_ms
+    }
+
+    /// People tracked.
+    #[wasm_bindgen(getter, js_name = personCount)]
+    pub fn person_count(&self) -> usize {
+        self.core.people().len()
     }
 }

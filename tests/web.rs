@@ -325,3 +325,80 @@ fn the_calibration_binding_validates_documents_through_the_core() {
     assert!(message(&doc(3)).contains("at least 4 pairs of points"), "{}", message(&doc(3)));
     assert!(message("{}").contains("calibration"), "{}", message("{}"));
 }
+
+/// The calibration document of the rendered walks' camera (35° down, 10 m, f = 480 px, 384x288):
+/// ground points and, with `heads`, head points at 1.7 m.
+fn walk_calibration(heads: bool) -> String {
+    use cascade_pose::geometry::camera::{Camera, CameraOptions, Projection};
+    let c = Camera::looking_at(&CameraOptions {
+        azimuth_rad: 0.0,
+        elevation_rad: 35f32.to_radians(),
+        distance_m: 10.0,
+        target: glam::Vec3::ZERO,
+        projection: Projection::Perspective { focal_px: 480.0 },
+        principal_point: [192.0, 144.0],
+    })
+    .unwrap();
+    let pairs = |z: f32| {
+        let mut v = Vec::new();
+        for (x, y) in [(-2.0f32, -2.0f32), (2.0, -2.0), (2.0, 2.0), (-2.0, 2.0), (0.0, 0.0), (1.0, -1.0)] {
+            let p = c.project(glam::Vec3::new(x, y, z));
+            v.push(format!(r#"{{"world": [{x}, {y}], "image": [{}, {}]}}"#, p.x, p.y));
+        }
+        v.join(", ")
+    };
+    let extra = if heads { format!(r#", "head_height_m": 1.7, "heads": [{}]"#, pairs(1.7)) } else { String::new() };
+    format!(r#"{{"version": 1, "image": {{"width": 384, "height": 288}}, "ground": [{}]{extra}}}"#, pairs(0.0))
+}
+
+/// The calibrated particle filter runs in the browser: a person started on the ground gets an id,
+/// a ground estimate near the start and named joints; bad input throws and changes nothing.
+#[wasm_bindgen_test]
+fn the_calibrated_tracker_runs_in_the_browser_and_rejects_bad_input() {
+    use cascade_pose::wasm::CalibratedTracker;
+    let torus = include_bytes!("../models/torus-v1.bin");
+    let opts: js_sys::Object = options(r#"{"particles": 200, "seed": 3}"#).unchecked_into();
+    let mut t = CalibratedTracker::from_bytes(torus, &walk_calibration(true), Some(opts)).unwrap();
+    let id = t.add_person(0.0, 0.0, 1.5, 0.8, 0.2).unwrap();
+    assert_eq!(id, 1);
+    let object = |shift: usize| {
+        use js_sys::{Object, Reflect, Uint8ClampedArray};
+        let f = Object::new();
+        Reflect::set(&f, &"data".into(), &Uint8ClampedArray::from(&frame(384, 288, shift)[..])).unwrap();
+        Reflect::set(&f, &"width".into(), &384u32.into()).unwrap();
+        Reflect::set(&f, &"height".into(), &288u32.into()).unwrap();
+        f.unchecked_into::<cascade_pose::wasm::JsFrame>()
+    };
+    let mut people = JsValue::UNDEFINED;
+    for k in 0..4 {
+        people = t.update(object(2 * k), 40.0 * k as f64).unwrap();
+    }
+    let people: js_sys::Array = people.unchecked_into();
+    assert_eq!(people.length(), 1);
+    let p = people.get(0);
+    let get = |o: &JsValue, k: &str| js_sys::Reflect::get(o, &k.into()).unwrap();
+    assert_eq!(get(&p, "id").as_f64(), Some(1.0));
+    let ground: js_sys::Array = get(&p, "ground").unchecked_into();
+    let (x, y) = (ground.get(0).as_f64().unwrap(), ground.get(1).as_f64().unwrap());
+    assert!(x.hypot(y) < 1.0, "ground estimate ({x}, {y}) far from the start");
+    let keypoints: js_sys::Array = get(&p, "keypoints").unchecked_into();
+    assert_eq!(keypoints.length(), 13);
+    assert_eq!(get(&keypoints.get(0), "name").as_string().as_deref(), Some("head"));
+    assert_eq!(js_sys::Array::from(&get(&p, "keypoints3D")).length(), 13);
+    assert!(t.last_ms() >= 0.0);
+    // A timestamp that goes back throws; the person stays.
+    assert!(t.update(object(0), 10.0).is_err());
+    assert_eq!(t.person_count(), 1);
+    // A calibration without head points cannot give heights; options are checked by name.
+    let message = |e: wasm_bindgen::JsError| {
+        let e: JsValue = e.into();
+        js_sys::Reflect::get(&e, &"message".into()).unwrap().as_string().unwrap()
+    };
+    let e = CalibratedTracker::from_bytes(torus, &walk_calibration(false), None).err().expect("accepted");
+    assert!(message(e).contains("head"));
+    let bad: js_sys::Object = options(r#"{"particle": 10}"#).unchecked_into();
+    let e = CalibratedTracker::from_bytes(torus, &walk_calibration(true), Some(bad)).err().expect("accepted");
+    assert!(message(e).contains("unknown option"));
+    let e = CalibratedTracker::from_bytes(&torus[..100], &walk_calibration(true), None).err().expect("accepted");
+    assert!(!message(e).is_empty());
+}
