@@ -112,3 +112,32 @@ fn a_timestamp_that_goes_back_is_an_error_that_changes_nothing() {
     assert!(t.update(&scene.frames[1], f64::NAN).is_err());
     assert_eq!(t.people()[0].particles(), &before[..]);
 }
+
+/// The image-plane mode (no calibration: webcams) follows the same walker in pixels: started from
+/// the first frame's feet and scale, its feet estimate stays within a fifth of the person's height
+/// of the true feet.
+#[test]
+fn the_image_plane_filter_follows_the_walker_in_pixels() {
+    let (scene, camera) = scene(40);
+    let model = from_bytes(BLOB).unwrap();
+    let options = ParticleOptions { particles: 300, seed: 9, ..ParticleOptions::default() };
+    let mut t = ParticleTracker::image_plane(model, options).unwrap();
+    let truth_px = |k: usize| {
+        let g = scene.truth[k].ground;
+        let feet = camera.project(g[0], g[1], 0.0).unwrap();
+        let head = camera.project(g[0], g[1], 1.7).unwrap();
+        (feet, (head[0] - feet[0]).hypot(head[1] - feet[1]))
+    };
+    let (feet0, height0) = truth_px(0);
+    t.add_person_in_image(feet0, height0 / 1.7, scene.truth[0].theta, std::f32::consts::FRAC_PI_4, 3.0).unwrap();
+    // A calibrated start on an image-plane tracker is an error.
+    assert!(t.add_person([0.0, 0.0], 0.0, 0.1, 0.1).is_err());
+    for (k, frame) in scene.frames.iter().enumerate() {
+        t.update(frame, k as f64 / 25.0).unwrap();
+        let e = t.people()[0].estimate(Estimator::MonteCarlo).unwrap().state;
+        let (feet, height) = truth_px(k);
+        let err = (e.x - feet[0]).hypot(e.y - feet[1]);
+        assert!(err < 0.2 * height, "frame {k}: feet {err:.1} px off for a {height:.0} px person");
+        assert!((e.ppm * 1.7 / height - 1.0).abs() < 0.25, "frame {k}: scale {} vs {}", e.ppm * 1.7, height);
+    }
+}

@@ -126,6 +126,8 @@ pub struct ParticleOptions {
     pub sigma_xy_m: f32,
     /// σ_V, metres along the facing direction.
     pub sigma_v_m: f32,
+    /// In the image plane: the deviation of the scale's logarithm per reference frame.
+    pub sigma_log_scale: f32,
     /// The reference frame interval, seconds (1/25: CAVIAR's).
     pub reference_dt_s: f32,
     /// Landmark alignment.
@@ -159,6 +161,7 @@ impl Default for ParticleOptions {
             sigma_mu_rate: 0.0125,
             sigma_xy_m: 0.01,
             sigma_v_m: 0.10,
+            sigma_log_scale: 0.01,
             reference_dt_s: 1.0 / 25.0,
             alignment: Alignment::Homography,
             estimator: Estimator::MonteCarlo,
@@ -189,7 +192,14 @@ impl ParticleOptions {
         if !(1..=MAX_PARTICLES).contains(&self.particles) {
             return Err(invalid("particles", self.particles.to_string(), "1 to 20,000 particles"));
         }
-        let deviations = [self.sigma_theta, self.sigma_mu, self.sigma_mu_rate, self.sigma_xy_m, self.sigma_v_m];
+        let deviations = [
+            self.sigma_theta,
+            self.sigma_mu,
+            self.sigma_mu_rate,
+            self.sigma_xy_m,
+            self.sigma_v_m,
+            self.sigma_log_scale,
+        ];
         if !deviations.iter().all(|v| v.is_finite() && *v >= 0.0) {
             return Err(invalid("noise", format!("{deviations:?}"), "finite deviations of 0 or more"));
         }
@@ -222,6 +232,9 @@ pub struct Particle {
     pub mu: f32,
     /// µ̇, cycles per reference frame.
     pub mu_rate: f32,
+    /// In the image plane (no calibration): the person's scale, pixels per metre, with (x, y)
+    /// the feet in pixels. 0 in a calibrated scene.
+    pub ppm: f32,
 }
 
 /// A state estimate and what the model says for it.
@@ -249,8 +262,8 @@ pub struct Person {
     delta: Vec<f32>,
     previous: Vec<Particle>,
     previous_delta: Vec<f32>,
-    /// (cos, sin) of each previous particle's heading.
-    previous_heading: Vec<[f32; 2]>,
+    /// Each previous particle's motion direction and units per metre ([`ParticleTracker::motion`]).
+    previous_heading: Vec<[f32; 3]>,
     resampled: Vec<Particle>,
     estimates: [Option<Estimate>; 4],
     /// The MC ground position of the last few frames, for the standing test.
@@ -295,7 +308,8 @@ struct Scratch {
 pub struct ParticleTracker {
     options: ParticleOptions,
     model: TorusModel,
-    camera: SceneCamera,
+    /// The scene's camera; `None` in the image plane (positions are pixels, scales per particle).
+    camera: Option<SceneCamera>,
     evidence: Evidence,
     people: Vec<Person>,
     next_id: u32,
@@ -348,6 +362,21 @@ impl ParticleTracker {
     /// # Errors
     /// As [`ParticleOptions::validate`].
     pub fn new(model: TorusModel, camera: SceneCamera, options: ParticleOptions) -> Result<Self> {
+        Self::with_scene(model, Some(camera), options)
+    }
+
+    /// A tracker in the image plane, for an uncalibrated camera (a webcam): each particle's (x, y)
+    /// is the feet's pixel and its scale the person's pixels per metre; landmarks are placed by
+    /// the similarity of eq. 4.24 (upright, no perspective), and a person moves in the image along
+    /// the facing direction's image side (−sin θ) by the same σ_V, in metres at their scale.
+    ///
+    /// # Errors
+    /// As [`ParticleOptions::validate`]; `valid_ground` is a polygon in pixels here.
+    pub fn image_plane(model: TorusModel, options: ParticleOptions) -> Result<Self> {
+        Self::with_scene(model, None, options)
+    }
+
+    fn with_scene(model: TorusModel, camera: Option<SceneCamera>, options: ParticleOptions) -> Result<Self> {
         options.validate()?;
         let evidence = Evidence::new(options.evidence)?;
         let scratch = Scratch {
@@ -409,15 +438,16 @@ impl ParticleTracker {
     /// µ̇ near a walking cadence of 0.9 cycles/s. Returns the new id.
     ///
     /// # Errors
-    /// [`Error::InvalidOption`] for non-finite values or a negative spread;
+    /// [`Error::InvalidOption`] for an image-plane tracker, non-finite values or a negative spread;
     /// [`Error::LimitExceeded`] past [`MAX_PEOPLE`].
     pub fn add_person(&mut self, ground: [f32; 2], theta: f32, theta_spread: f32, spread_m: f32) -> Result<u32> {
         let vals = [ground[0], ground[1], theta, theta_spread, spread_m];
-        if !vals.iter().all(|v| v.is_finite()) || theta_spread < 0.0 || spread_m < 0.0 {
+        if self.camera.is_none() || !vals.iter().all(|v| v.is_finite()) || theta_spread < 0.0 || spread_m < 0.0 {
             return Err(invalid(
                 "person",
                 format!("{vals:?}"),
-                "a finite ground point and angle, spreads of 0 or more",
+                "a calibrated tracker (add_person_in_image otherwise), a finite ground point and angle, spreads of 0 \
+                 or more",
             ));
         }
         if self.people.len() >= MAX_PEOPLE {
@@ -437,14 +467,71 @@ impl ParticleTracker {
                 theta: wrap_angle(theta + rng.range(-theta_spread, theta_spread)),
                 mu: rng.next_f32(),
                 mu_rate: cadence * (1.0 + 0.15 * rng.normal()),
+                ppm: 0.0,
             })
             .collect::<Vec<_>>();
+        self.push_person(particles, rng)
+    }
+
+    /// Starts a person in the image plane ([`Self::image_plane`]): feet at pixel `feet`, `ppm`
+    /// pixels per metre (a 1.7 m person `1.7 ppm` pixels tall), θ as in [`Self::add_person`],
+    /// positions within `spread_px`, scales within 5 %.
+    ///
+    /// # Errors
+    /// As [`Self::add_person`], and [`Error::InvalidOption`] for a scale that is not positive or a
+    /// tracker with a calibration.
+    pub fn add_person_in_image(
+        &mut self,
+        feet: [f32; 2],
+        ppm: f32,
+        theta: f32,
+        theta_spread: f32,
+        spread_px: f32,
+    ) -> Result<u32> {
+        let vals = [feet[0], feet[1], ppm, theta, theta_spread, spread_px];
+        if self.camera.is_some()
+            || !vals.iter().all(|v| v.is_finite())
+            || ppm <= 0.0
+            || theta_spread < 0.0
+            || spread_px < 0.0
+        {
+            return Err(invalid(
+                "person",
+                format!("{vals:?}"),
+                "an image-plane tracker, finite values, a positive scale and spreads of 0 or more",
+            ));
+        }
+        if self.people.len() >= MAX_PEOPLE {
+            return Err(Error::LimitExceeded {
+                what: "people tracked",
+                value: self.people.len() as u64 + 1,
+                limit: MAX_PEOPLE as u64,
+            });
+        }
+        let n = self.options.particles;
+        let mut rng = self.rng.fork(u64::from(self.next_id));
+        let cadence = 0.9 * self.options.reference_dt_s;
+        let particles = (0..n)
+            .map(|_| Particle {
+                x: feet[0] + gauss(&mut rng, spread_px),
+                y: feet[1] + gauss(&mut rng, spread_px),
+                theta: wrap_angle(theta + rng.range(-theta_spread, theta_spread)),
+                mu: rng.next_f32(),
+                mu_rate: cadence * (1.0 + 0.15 * rng.normal()),
+                ppm: ppm * (1.0 + 0.05 * rng.normal()).max(0.5),
+            })
+            .collect::<Vec<_>>();
+        self.push_person(particles, rng)
+    }
+
+    fn push_person(&mut self, particles: Vec<Particle>, rng: Rng) -> Result<u32> {
+        let n = particles.len();
         let id = self.next_id;
         self.next_id += 1;
         self.people.push(Person {
             id,
             previous: particles.clone(),
-            previous_heading: vec![[1.0, 0.0]; n],
+            previous_heading: vec![[1.0, 0.0, 1.0]; n],
             resampled: particles.clone(),
             particles,
             weights: vec![1.0 / n as f32; n],
@@ -462,9 +549,24 @@ impl ParticleTracker {
 
     /// The viewpoint θ of a person at (x, y) heading `heading_rad` (the world angle of their facing
     /// direction): ∠c − ψ.
-    pub fn viewpoint_of(&self, x: f32, y: f32, heading_rad: f32) -> f32 {
-        let c = self.camera.centre();
-        wrap_angle((c[1] - y).atan2(c[0] - x) - heading_rad)
+    /// `None` in the image plane.
+    pub fn viewpoint_of(&self, x: f32, y: f32, heading_rad: f32) -> Option<f32> {
+        let c = self.camera.as_ref()?.centre();
+        Some(wrap_angle((c[1] - y).atan2(c[0] - x) - heading_rad))
+    }
+
+    /// Where particle `p` moves when it walks: the unit ground direction it faces in a calibrated
+    /// scene, (−sin θ, 0) in the image plane (the image side it faces; nothing when it faces the
+    /// camera), and the units of its position per metre (1, or its pixels per metre).
+    fn motion(&self, p: &Particle) -> ([f32; 2], f32) {
+        match &self.camera {
+            Some(camera) => {
+                let c = camera.centre();
+                let (s, co) = ((c[1] - p.y).atan2(c[0] - p.x) - p.theta).sin_cos();
+                ([co, s], 1.0)
+            }
+            None => ([-p.theta.sin(), 0.0], p.ppm),
+        }
     }
 
     /// The silhouette of view `view` at phase µ, interpolated in the table.
@@ -487,24 +589,31 @@ impl ParticleTracker {
     fn project(&self, p: &Particle, silhouette: &mut [f32], points: &mut [[f32; 2]]) -> Option<f32> {
         let view = self.model.nearest_view(p.theta);
         self.silhouette(view, p.mu, silhouette);
-        let c = self.camera.centre();
+        let head_h = silhouette[2 * (self.model.landmarks() + self.head_joint) + 1].max(0.5);
+        let Some(camera) = &self.camera else {
+            // The image plane: upright, `ppm` pixels per metre, feet at (x, y).
+            for (pt, uh) in points.iter_mut().zip(silhouette.chunks_exact(2)) {
+                *pt = [p.x + uh[0] * p.ppm, p.y - uh[1] * p.ppm];
+            }
+            return Some(head_h * p.ppm);
+        };
+        let c = camera.centre();
         let to_camera = (c[1] - p.y).atan2(c[0] - p.x);
         let heading = to_camera - p.theta;
         let theta_v = self.model.views()[view].theta_rad;
         let (gs, gc) = (heading + theta_v).sin_cos();
         let g = [-gs, gc];
-        let head_h = silhouette[2 * (self.model.landmarks() + self.head_joint) + 1].max(0.5);
-        let o = self.camera.apply([p.x, p.y, 0.0, 1.0]);
+        let o = camera.apply([p.x, p.y, 0.0, 1.0]);
         if o[2] <= 1e-9 {
             return None;
         }
         let feet = [o[0] / o[2], o[1] / o[2]];
-        let top = self.camera.project(p.x, p.y, head_h)?;
+        let top = camera.project(p.x, p.y, head_h)?;
         let height_px = (top[0] - feet[0]).hypot(top[1] - feet[1]);
         match self.options.alignment {
             Alignment::Homography => {
-                let a = self.camera.apply([g[0], g[1], 0.0, 0.0]);
-                let b = self.camera.apply([0.0, 0.0, 1.0, 0.0]);
+                let a = camera.apply([g[0], g[1], 0.0, 0.0]);
+                let b = camera.apply([0.0, 0.0, 1.0, 0.0]);
                 for (pt, uh) in points.iter_mut().zip(silhouette.chunks_exact(2)) {
                     let (u, h) = (uh[0], uh[1]);
                     let w = u * a[2] + h * b[2] + o[2];
@@ -537,7 +646,10 @@ impl ParticleTracker {
             return f32::NEG_INFINITY;
         };
         let (w, h) = (self.evidence.width() as f32, self.evidence.height() as f32);
-        let feet = self.camera.project(p.x, p.y, 0.0);
+        let feet = match &self.camera {
+            Some(camera) => camera.project(p.x, p.y, 0.0),
+            None => Some([p.x, p.y]),
+        };
         let feet_in = feet.is_some_and(|f| f[0] >= 0.0 && f[1] >= 0.0 && f[0] < w && f[1] < h);
         if !feet_in || height.is_nan() || height <= 4.0 {
             return f32::NEG_INFINITY;
@@ -576,7 +688,8 @@ impl ParticleTracker {
     /// log p(χ | χ') of the dynamics, up to a constant (for the Viterbi path), for a `from` whose
     /// heading has (cos, sin) `dir`, with the deviations of `noise` (θ, µ, µ̇, along, across) for
     /// this step.
-    fn log_transition(from: &Particle, dir: [f32; 2], to: &Particle, steps: f32, noise: &[f32; 5]) -> f32 {
+    fn log_transition(from: &Particle, motion: [f32; 3], to: &Particle, steps: f32, noise: &[f32; 6]) -> f32 {
+        let (dir, m) = ([motion[0], motion[1]], motion[2]);
         let dth = wrap_angle(to.theta - from.theta);
         let dmu = {
             let d = to.mu - from.mu - steps * from.mu_rate;
@@ -584,19 +697,27 @@ impl ParticleTracker {
         };
         let drate = to.mu_rate - from.mu_rate;
         // Position: σ_XY² I + σ_V² V Vᵀ along the facing direction of `from`.
-        let (dx, dy) = (to.x - from.x, to.y - from.y);
-        let along = dx * dir[0] + dy * dir[1];
-        let across = -dx * dir[1] + dy * dir[0];
+        // In metres (image plane: pixels over the scale).
+        let (dx, dy) = ((to.x - from.x) / m, (to.y - from.y) / m);
+        let len = dir[0].hypot(dir[1]);
+        let (along, across) = if len > 1e-6 {
+            let d = [dir[0] / len, dir[1] / len];
+            (dx * d[0] + dy * d[1], -dx * d[1] + dy * d[0])
+        } else {
+            (0.0, dx.hypot(dy))
+        };
+        let scale = if from.ppm > 0.0 && to.ppm > 0.0 { (to.ppm / from.ppm).ln() } else { 0.0 };
         -0.5 * ((dth * noise[0]).powi(2)
             + (dmu * noise[1]).powi(2)
             + (drate * noise[2]).powi(2)
             + (along * noise[3]).powi(2)
-            + (across * noise[4]).powi(2))
+            + (across * noise[4]).powi(2)
+            + (scale * noise[5]).powi(2))
     }
 
     /// 1/σ of each term of [`Self::log_transition`] for a step of `steps` (0 for a noise of 0:
     /// that term is left out).
-    fn inverse_noise(&self, steps: f32) -> [f32; 5] {
+    fn inverse_noise(&self, steps: f32) -> [f32; 6] {
         let o = &self.options;
         let k = steps.sqrt();
         let inv = |s: f32| if s > 0.0 { 1.0 / (s * k) } else { 0.0 };
@@ -606,6 +727,7 @@ impl ParticleTracker {
             inv(o.sigma_mu_rate),
             inv((o.sigma_xy_m.powi(2) + o.sigma_v_m.powi(2)).sqrt()),
             inv(o.sigma_xy_m.max(1e-4)),
+            inv(o.sigma_log_scale),
         ]
     }
 
@@ -624,10 +746,16 @@ impl ParticleTracker {
         }
         let mut oriented = [[0.0; 3]; JOINT_COUNT];
         self.model.pose_into(p.mu, p.theta, &mut oriented);
-        // World = R_z(∠c − π/2) K + (X, Y, 0) (see the torus model's frame).
-        let c = self.camera.centre();
-        let (s, co) = ((c[1] - p.y).atan2(c[0] - p.x) - PI / 2.0).sin_cos();
-        let joints_3d = oriented.map(|[x, y, z]| [co * x - s * y + p.x, s * x + co * y + p.y, z]);
+        // World = R_z(∠c − π/2) K + (X, Y, 0) (see the torus model's frame); in the image plane,
+        // K itself (the frame of a camera at azimuth 0, feet at the origin).
+        let joints_3d = match &self.camera {
+            Some(camera) => {
+                let c = camera.centre();
+                let (s, co) = ((c[1] - p.y).atan2(c[0] - p.x) - PI / 2.0).sin_cos();
+                oriented.map(|[x, y, z]| [co * x - s * y + p.x, s * x + co * y + p.y, z])
+            }
+            None => oriented,
+        };
         Estimate { state: *p, joints_2d, joints_3d, bbox }
     }
 
@@ -660,6 +788,7 @@ impl ParticleTracker {
                 *slot = [e.state.x, e.state.y, p.id as f32];
             }
         }
+        // (In the image plane the distances below are pixels over each particle's scale.)
         let mut people = std::mem::take(&mut self.people);
         let mut scratch = std::mem::replace(&mut self.scratch, Scratch { silhouette: Vec::new(), points: Vec::new() });
         for person in &mut people {
@@ -675,14 +804,16 @@ impl ParticleTracker {
         let k = steps.sqrt();
         let n = person.particles.len();
         // Predict: the resampled set moves by the dynamics.
-        let c = self.camera.centre();
-        for p in person.particles.iter_mut() {
+        for i in 0..n {
+            let (dir, m) = self.motion(&person.particles[i]);
             let rng = &mut person.rng;
-            let heading = (c[1] - p.y).atan2(c[0] - p.x) - p.theta;
-            let (vs, vc) = heading.sin_cos();
+            let p = &mut person.particles[i];
             let nv = gauss(rng, o.sigma_v_m * k);
-            p.x += nv * vc + gauss(rng, o.sigma_xy_m * k);
-            p.y += nv * vs + gauss(rng, o.sigma_xy_m * k);
+            p.x += m * (nv * dir[0] + gauss(rng, o.sigma_xy_m * k));
+            p.y += m * (nv * dir[1] + gauss(rng, o.sigma_xy_m * k));
+            if p.ppm > 0.0 {
+                p.ppm *= gauss(rng, o.sigma_log_scale * k).exp();
+            }
             p.theta = wrap_angle(p.theta + gauss(rng, o.sigma_theta * k));
             p.mu = wrap_unit(p.mu + steps * p.mu_rate + gauss(rng, o.sigma_mu * k));
             p.mu_rate += gauss(rng, o.sigma_mu_rate * k);
@@ -695,7 +826,8 @@ impl ParticleTracker {
             let mut ll = self.log_likelihood(&p, still, scratch);
             for other in others {
                 if other[2].is_finite() && other[2] as u32 != person.id {
-                    let d2 = (p.x - other[0]).powi(2) + (p.y - other[1]).powi(2);
+                    let m = if p.ppm > 0.0 { p.ppm } else { 1.0 };
+                    let d2 = ((p.x - other[0]).powi(2) + (p.y - other[1]).powi(2)) / (m * m);
                     ll += (1.0 - 0.9 * (-d2 / (2.0 * o.occupancy_sigma_m.powi(2))).exp()).ln();
                 }
             }
@@ -719,11 +851,11 @@ impl ParticleTracker {
                 let ll = person.log_likelihood[i];
                 let mut m = if first { 0.0 } else { f32::NEG_INFINITY };
                 if !first {
-                    for ((from, &d), &dir) in
+                    for ((from, &d), &motion) in
                         person.previous.iter().zip(&person.previous_delta).zip(&person.previous_heading)
                     {
                         if d.is_finite() {
-                            m = m.max(d + Self::log_transition(from, dir, &to, steps, &noise));
+                            m = m.max(d + Self::log_transition(from, motion, &to, steps, &noise));
                         }
                     }
                 }
@@ -742,7 +874,8 @@ impl ParticleTracker {
         if let Some(e) = person.estimates[0] {
             let h = &mut person.history;
             h.rotate_right(1);
-            h[0] = [e.state.x, e.state.y, steps * o.reference_dt_s];
+            let m = if e.state.ppm > 0.0 { e.state.ppm } else { 1.0 };
+            h[0] = [e.state.x / m, e.state.y / m, steps * o.reference_dt_s];
             person.history_len = (person.history_len + 1).min(h.len());
             if person.history_len == h.len() {
                 let span: f32 = h[..h.len() - 1].iter().map(|v| v[2]).sum();
@@ -765,8 +898,8 @@ impl ParticleTracker {
             person.previous.copy_from_slice(&person.particles);
             person.previous_delta.copy_from_slice(&person.delta);
             for (d, p) in person.previous_heading.iter_mut().zip(&person.particles) {
-                let (sn, cs) = ((c[1] - p.y).atan2(c[0] - p.x) - p.theta).sin_cos();
-                *d = [cs, sn];
+                let (dir, m) = self.motion(p);
+                *d = [dir[0], dir[1], m];
             }
         }
         let u0 = person.rng.next_f32() / n as f32;
@@ -789,6 +922,7 @@ impl ParticleTracker {
         let mean_of = |sel: &dyn Fn(usize) -> f32| {
             let (mut x, mut y, mut ts, mut tc, mut ms, mut mc, mut r, mut total) =
                 (0.0f32, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+            let mut ppm = 0.0f32;
             for (i, p) in ps.iter().enumerate() {
                 let w = ws[i] * sel(i);
                 x += w * p.x;
@@ -798,6 +932,7 @@ impl ParticleTracker {
                 ms += w * (TAU * p.mu).sin();
                 mc += w * (TAU * p.mu).cos();
                 r += w * p.mu_rate;
+                ppm += w * p.ppm;
                 total += w;
             }
             (total > 0.0).then(|| Particle {
@@ -806,6 +941,7 @@ impl ParticleTracker {
                 theta: wrap_angle(ts.atan2(tc)),
                 mu: wrap_unit(ms.atan2(mc) / TAU),
                 mu_rate: r / total,
+                ppm: ppm / total,
             })
         };
         let mc = mean_of(&|_| 1.0);
@@ -815,7 +951,8 @@ impl ParticleTracker {
             let around = v.and_then(|v| {
                 mean_of(&|i| {
                     let p = &ps[i];
-                    let near = (p.x - v.x).hypot(p.y - v.y) < 0.3 && wrap_angle(p.theta - v.theta).abs() < PI / 8.0;
+                    let m = if v.ppm > 0.0 { v.ppm } else { 1.0 };
+                    let near = (p.x - v.x).hypot(p.y - v.y) < 0.3 * m && wrap_angle(p.theta - v.theta).abs() < PI / 8.0;
                     f32::from(u8::from(near))
                 })
             });

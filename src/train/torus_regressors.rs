@@ -537,12 +537,12 @@ mod tests {
     /// the training silhouettes and poses closely.
     #[test]
     fn a_small_model_fits_its_training_cycle() {
-        let cycle: Vec<Pose3d> = (0..16).map(|k| crate::train::body::walking_pose(k as f32 / 16.0, 1.75)).collect();
+        let cycle: Vec<Pose3d> = (0..32).map(|k| crate::train::body::walking_pose(k as f32 / 32.0, 1.75)).collect();
         let options = TorusOptions {
             views: 4,
             pose_views: 4,
             pose_phases: 16,
-            phases: 16,
+            phases: 32,
             runs: [8, 10, 8],
             silhouette_sigmas: vec![0.3],
             pose_sigmas: vec![0.7],

@@ -18,7 +18,7 @@ test('npm pack of pkg/ installs into a fresh project and detects people from Nod
   try {
     const [packed] = JSON.parse(npm(['pack', '--json', '--pack-destination', scratch], path.join(root, 'pkg')));
     const files = packed.files.map((f) => f.path).sort();
-    for (const f of ['cascade_pose.js', 'cascade_pose.d.ts', 'cascade_pose_bg.wasm', 'models/cascades-v3.bin', 'package.json', 'README.md']) {
+    for (const f of ['cascade_pose.js', 'cascade_pose.d.ts', 'cascade_pose_bg.wasm', 'models/cascades-v3.bin', 'models/torus-v1.bin', 'package.json', 'README.md']) {
       assert.ok(files.includes(f), `the tarball has no ${f}: ${files.join(', ')}`);
     }
     const project = path.join(scratch, 'project');

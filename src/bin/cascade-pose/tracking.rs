@@ -33,17 +33,36 @@ fn rmse(a: &[[f32; 2]; 13], b: &[[f32; 2]; 13]) -> f64 {
     (s / 13.0).sqrt()
 }
 
+/// The truth's feet pixel and pixels per metre in frame `k`.
+fn truth_px(scene: &WalkScene, camera: &SceneCamera, k: usize) -> ([f32; 2], f32) {
+    let g = scene.truth[k].ground;
+    let feet = camera.project(g[0], g[1], 0.0).unwrap_or([f32::NAN; 2]);
+    let head = camera.project(g[0], g[1], 1.7).unwrap_or([f32::NAN; 2]);
+    (feet, (head[0] - feet[0]).hypot(head[1] - feet[1]) / 1.7)
+}
+
 fn run(
     model: &cascade_pose::track::torus_model::TorusModel,
     scene: &WalkScene,
     camera: SceneCamera,
     options: ParticleOptions,
+    image_plane: bool,
 ) -> Result<RunResult, String> {
-    let mut tracker = ParticleTracker::new(model.clone(), camera, options).map_err(|e| e.to_string())?;
     let t0 = scene.truth[0];
     // Sect. 5.4.1: the ground position from the truth in the first frame, every pose, and the
-    // viewpoints plausible for the way the person enters (here: within 45° of the true one).
-    tracker.add_person(t0.ground, t0.theta, std::f32::consts::FRAC_PI_4, 0.2).map_err(|e| e.to_string())?;
+    // viewpoints plausible for the way the person enters (here: within 45° of the true one). In
+    // the image plane: the truth's feet pixel and scale.
+    let mut tracker = if image_plane {
+        let mut t = ParticleTracker::image_plane(model.clone(), options).map_err(|e| e.to_string())?;
+        let (feet, ppm) = truth_px(scene, &camera, 0);
+        t.add_person_in_image(feet, ppm, t0.theta, std::f32::consts::FRAC_PI_4, 0.2 * ppm)
+            .map_err(|e| e.to_string())?;
+        t
+    } else {
+        let mut t = ParticleTracker::new(model.clone(), camera, options).map_err(|e| e.to_string())?;
+        t.add_person(t0.ground, t0.theta, std::f32::consts::FRAC_PI_4, 0.2).map_err(|e| e.to_string())?;
+        t
+    };
     let mut r = RunResult { frames: scene.frames.len(), ..RunResult::default() };
     let (mut run_lost, mut longest) = (0usize, 0usize);
     let mut last_far = false;
@@ -56,9 +75,17 @@ fn run(
         let particles = person.particles().to_vec();
         let estimates: Vec<Option<[[f32; 2]; 13]>> =
             Estimator::ALL.iter().map(|&e| person.estimate(e).map(|e| e.joints_2d)).collect();
+        // Metres; in the image plane, pixels over the truth's pixels per metre.
+        let (feet, ppm) = truth_px(scene, &camera, k);
         let d_min = particles
             .iter()
-            .map(|p| (p.x - truth.ground[0]).hypot(p.y - truth.ground[1]))
+            .map(|p| {
+                if image_plane {
+                    (p.x - feet[0]).hypot(p.y - feet[1]) / ppm
+                } else {
+                    (p.x - truth.ground[0]).hypot(p.y - truth.ground[1])
+                }
+            })
             .fold(f32::INFINITY, f32::min);
         let far = d_min > 1.0;
         if far {
@@ -159,7 +186,10 @@ pub fn eval_tracker(args: &[String]) -> Result<(), String> {
     }
     println!("rendered {} sequences in {:.1} s", scenes.len(), start.elapsed().as_secs_f32());
 
-    let alignments = [Alignment::Homography, Alignment::Similarity];
+    // Homographic and similarity alignment in the calibrated scene, then the image-plane mode (no
+    // calibration: similarity by construction).
+    let alignments = [Alignment::Homography, Alignment::Similarity, Alignment::Similarity];
+    let mode_name = ["homography", "similarity", "image plane"];
     // results[alignment][count] = runs over all sequences.
     let mut results: Vec<Vec<Vec<RunResult>>> = vec![vec![Vec::new(); counts.len()]; alignments.len()];
     let jobs: Vec<(usize, usize, usize, usize)> = (0..alignments.len())
@@ -183,7 +213,7 @@ pub fn eval_tracker(args: &[String]) -> Result<(), String> {
                     seed: 1000 + r as u64,
                     ..ParticleOptions::default()
                 };
-                let result = run(&model, &scenes[s].0, scenes[s].1, options);
+                let result = run(&model, &scenes[s].0, scenes[s].1, options, a == 2);
                 let mut o = out.lock().unwrap_or_else(|p| p.into_inner());
                 o.push(((a, c, s, r), result));
                 bar("tracking", o.len(), jobs.len());
@@ -196,8 +226,11 @@ pub fn eval_tracker(args: &[String]) -> Result<(), String> {
     println!("\nLost tracks (a track is lost when the nearest particle is over 1 m from the truth for 20+ frames");
     println!("and still is at the last frame) and valid localisations (nearest particle within 1 m), {} runs of", runs);
     println!("{} sequences of {frames} frames (thesis tables 5.2-5.3, fig. 5.8a):\n", scenes.len());
-    println!("| particles | homography: lost | valid | ms/frame | similarity: lost | valid | ms/frame |");
-    println!("|---|---|---|---|---|---|---|");
+    println!("(image plane: no calibration, distances in metres at the person's true scale)\n");
+    println!(
+        "| particles | homography: lost | valid | ms/frame | similarity: lost | valid | ms/frame | image plane: lost | valid | ms/frame |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|");
     for (c, n) in counts.iter().enumerate() {
         let cell = |a: usize| {
             let rs = &results[a][c];
@@ -207,12 +240,10 @@ pub fn eval_tracker(args: &[String]) -> Result<(), String> {
             let ms = rs.iter().map(|r| r.ms).sum::<f64>() / rs.len().max(1) as f64;
             format!("{:.1} % | {:.1} % | {:.2}", 100.0 * lost, 100.0 * valid, ms)
         };
-        println!("| {n} | {} | {} |", cell(0), cell(1));
+        println!("| {n} | {} | {} | {} |", cell(0), cell(1), cell(2));
     }
-    for (a, alignment) in alignments.iter().enumerate() {
-        println!(
-            "\n2D pose error, RMS over the 13 joints in pixels (people about 90 px tall), {alignment:?} alignment"
-        );
+    for (a, name) in mode_name.iter().enumerate() {
+        println!("\n2D pose error, RMS over the 13 joints in pixels (people about 90 px tall), {name}");
         println!("(thesis table 5.4 and fig. 5.8b), mean over frames and runs:\n");
         println!("| particles | best particle | MC mean | MAP | Viterbi | Viterbi weighted |");
         println!("|---|---|---|---|---|---|");
