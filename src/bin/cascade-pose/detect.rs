@@ -17,9 +17,21 @@ fn value<T: std::str::FromStr>(flag: &str, v: Option<&String>) -> Result<T, Stri
 
 /// Draws the box and the skeleton of every person over the image and saves it as PNG.
 fn draw(rgb: &mut image::RgbImage, people: &[Person], out: &Path) -> Result<(), String> {
+    // A tracked person's box has the colour of their id (so that switches show on a contact sheet).
+    const PALETTE: [[u8; 3]; 8] = [
+        [255, 220, 0],
+        [0, 200, 255],
+        [255, 60, 60],
+        [80, 255, 80],
+        [255, 0, 255],
+        [255, 140, 0],
+        [140, 100, 255],
+        [255, 255, 255],
+    ];
     for p in people {
         if let Some([x1, y1, x2, y2]) = p.bbox {
-            let c = image::Rgb([255, 220, 0]);
+            let id = p.extra.get("id").and_then(|v| v.as_u64()).unwrap_or(0) as usize;
+            let c = image::Rgb(PALETTE[id % PALETTE.len()]);
             for x in x1.max(0.0) as u32..(x2 as u32).min(rgb.width()) {
                 for y in [y1, y2] {
                     if y >= 0.0 && (y as u32) < rgb.height() {
