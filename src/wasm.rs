@@ -859,6 +859,16 @@ impl PoseDetector {
     }
 }
 
+/// The 13 joints as named keypoints, each with `score`.
+fn named_keypoints(joints: &[[f32; 2]; crate::skeleton::JOINT_COUNT], score: f32) -> Vec<JsKeypoint> {
+    joints.iter().zip(JOINT_NAMES).map(|(j, name)| JsKeypoint { name, x: j[0], y: j[1], score }).collect()
+}
+
+/// The 13 3D joints as named keypoints.
+fn named_keypoints_3d(joints: &[[f32; 3]; crate::skeleton::JOINT_COUNT]) -> Vec<JsKeypoint3d> {
+    joints.iter().zip(JOINT_NAMES).map(|(&[x, y, z], name)| JsKeypoint3d { name, x, y, z }).collect()
+}
+
 /// One tracked person, as `PoseTracker.update` returns them.
 #[derive(Debug, Serialize)]
 #[serde(rename_all = "camelCase")]
@@ -921,15 +931,8 @@ impl PoseTracker {
                 id: t.id,
                 bbox: t.bbox,
                 score: t.score,
-                keypoints: (0..JOINT_NAMES.len())
-                    .map(|j| JsKeypoint { name: JOINT_NAMES[j], x: t.joints[j][0], y: t.joints[j][1], score: t.score })
-                    .collect(),
-                keypoints3_d: (0..JOINT_NAMES.len())
-                    .map(|j| {
-                        let [x, y, z] = t.joints_3d[j];
-                        JsKeypoint3d { name: JOINT_NAMES[j], x, y, z }
-                    })
-                    .collect(),
+                keypoints: named_keypoints(&t.joints, t.score),
+                keypoints3_d: named_keypoints_3d(&t.joints_3d),
                 viewpoint: t.theta_rad,
                 phase: t.mu,
                 velocity: t.velocity_px_s,
@@ -1194,20 +1197,8 @@ impl CalibratedTracker {
                     viewpoint: e.state.theta,
                     phase: e.state.mu,
                     bbox: e.bbox,
-                    keypoints: (0..JOINT_NAMES.len())
-                        .map(|j| JsKeypoint {
-                            name: JOINT_NAMES[j],
-                            x: e.joints_2d[j][0],
-                            y: e.joints_2d[j][1],
-                            score: 1.0,
-                        })
-                        .collect(),
-                    keypoints3_d: (0..JOINT_NAMES.len())
-                        .map(|j| {
-                            let [x, y, z] = e.joints_3d[j];
-                            JsKeypoint3d { name: JOINT_NAMES[j], x, y, z }
-                        })
-                        .collect(),
+                    keypoints: named_keypoints(&e.joints_2d, 1.0),
+                    keypoints3_d: named_keypoints_3d(&e.joints_3d),
                     still: p.is_still(),
                 })
             })

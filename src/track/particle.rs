@@ -450,27 +450,7 @@ impl ParticleTracker {
                  or more",
             ));
         }
-        if self.people.len() >= MAX_PEOPLE {
-            return Err(Error::LimitExceeded {
-                what: "people tracked",
-                value: self.people.len() as u64 + 1,
-                limit: MAX_PEOPLE as u64,
-            });
-        }
-        let n = self.options.particles;
-        let mut rng = self.rng.fork(u64::from(self.next_id));
-        let cadence = 0.9 * self.options.reference_dt_s;
-        let particles = (0..n)
-            .map(|_| Particle {
-                x: ground[0] + gauss(&mut rng, spread_m),
-                y: ground[1] + gauss(&mut rng, spread_m),
-                theta: wrap_angle(theta + rng.range(-theta_spread, theta_spread)),
-                mu: rng.next_f32(),
-                mu_rate: cadence * (1.0 + 0.15 * rng.normal()),
-                ppm: 0.0,
-            })
-            .collect::<Vec<_>>();
-        self.push_person(particles, rng)
+        self.start(ground, spread_m, theta, theta_spread, None)
     }
 
     /// Starts a person in the image plane ([`Self::image_plane`]): feet at pixel `feet`, `ppm`
@@ -501,6 +481,11 @@ impl ParticleTracker {
                 "an image-plane tracker, finite values, a positive scale and spreads of 0 or more",
             ));
         }
+        self.start(feet, spread_px, theta, theta_spread, Some(ppm))
+    }
+
+    /// Draws a new person's particles around `centre` (metres, or pixels with a scale `ppm`).
+    fn start(&mut self, centre: [f32; 2], spread: f32, theta: f32, theta_spread: f32, ppm: Option<f32>) -> Result<u32> {
         if self.people.len() >= MAX_PEOPLE {
             return Err(Error::LimitExceeded {
                 what: "people tracked",
@@ -513,12 +498,12 @@ impl ParticleTracker {
         let cadence = 0.9 * self.options.reference_dt_s;
         let particles = (0..n)
             .map(|_| Particle {
-                x: feet[0] + gauss(&mut rng, spread_px),
-                y: feet[1] + gauss(&mut rng, spread_px),
+                x: centre[0] + gauss(&mut rng, spread),
+                y: centre[1] + gauss(&mut rng, spread),
                 theta: wrap_angle(theta + rng.range(-theta_spread, theta_spread)),
                 mu: rng.next_f32(),
                 mu_rate: cadence * (1.0 + 0.15 * rng.normal()),
-                ppm: ppm * (1.0 + 0.05 * rng.normal()).max(0.5),
+                ppm: ppm.map_or(0.0, |s| s * (1.0 + 0.05 * rng.normal()).max(0.5)),
             })
             .collect::<Vec<_>>();
         self.push_person(particles, rng)
