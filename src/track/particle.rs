@@ -161,7 +161,7 @@ impl Default for ParticleOptions {
             sigma_mu_rate: 0.0125,
             sigma_xy_m: 0.01,
             sigma_v_m: 0.10,
-            sigma_log_scale: 0.01,
+            sigma_log_scale: 0.02,
             reference_dt_s: 1.0 / 25.0,
             alignment: Alignment::Homography,
             estimator: Estimator::MonteCarlo,
@@ -541,8 +541,9 @@ impl ParticleTracker {
     }
 
     /// Where particle `p` moves when it walks: the unit ground direction it faces in a calibrated
-    /// scene, (−sin θ, 0) in the image plane (the image side it faces; nothing when it faces the
-    /// camera), and the units of its position per metre (1, or its pixels per metre).
+    /// scene, (−sin θ, ½ cos θ) in the image plane (the image side it faces, and down the image,
+    /// foreshortened, when it faces the camera), and the units of its position per metre (1, or
+    /// its pixels per metre).
     fn motion(&self, p: &Particle) -> ([f32; 2], f32) {
         match &self.camera {
             Some(camera) => {
@@ -550,7 +551,9 @@ impl ParticleTracker {
                 let (s, co) = ((c[1] - p.y).atan2(c[0] - p.x) - p.theta).sin_cos();
                 ([co, s], 1.0)
             }
-            None => ([-p.theta.sin(), 0.0], p.ppm),
+            // Facing the camera (θ = 0) is walking towards it: down the image for a camera above
+            // the people, foreshortened (by half here, about a 30° tilt).
+            None => ([-p.theta.sin(), 0.5 * p.theta.cos()], p.ppm),
         }
     }
 
