@@ -26,14 +26,15 @@
 
 use crate::cascade::Rejector;
 use crate::error::{Error, Result};
-use crate::gradient::{Binning, BinningOptions};
-use crate::hog::{BlockShape, IntegralHistogram};
+use crate::gradient::{Binning, BinningOptions, VOTE_SCALE};
+use crate::hog::{BlockShape, IntegralHistogram, L2_HYS_CLIP, L2_HYS_EPS};
 use crate::image::GrayImage;
 use crate::rng::Rng;
 use crate::train::dataset::CROP_BYTES;
 use crate::train::llr::{ClassEdges, LlrMap, DEFAULT_TAU};
 use crate::train::svm::{self, roc_threshold, SvmOptions};
 use crate::window::{WINDOW_HEIGHT_PX as H, WINDOW_WIDTH_PX as W};
+use std::collections::HashMap;
 
 /// The class of a background window among [`LabelledCrops`]: a negative at every branch.
 pub const BACKGROUND: usize = usize::MAX;
@@ -229,7 +230,7 @@ pub fn select(
         }
         members.extend(&pool[..take]);
         members.sort_unstable();
-        let hists = integrals(crops, &members, &template, options.threads);
+        let table = CornerTable::new(crops, &members, &template, options.threads);
         let p_node = edges
             .probability(&tree.classes[node], options.tau)
             .ok_or_else(|| invalid("node", node.to_string(), "a node whose classes have crops"))?;
@@ -237,7 +238,7 @@ pub fn select(
             let pool = branch(
                 crops,
                 &members,
-                &hists,
+                &table,
                 &tree.classes[child],
                 &edges,
                 &p_node,
@@ -292,11 +293,143 @@ pub(crate) fn integrals(
     })
 }
 
+/// [`crate::hog::l2_hys`] of `v / VOTE_SCALE`, in place, for the raw cell sums `v` (vote units), equal up to
+/// float rounding: one reciprocal where [`crate::hog::l2_hys`] divides every value, and sums in eight lanes
+/// that vectorise. Why: it was a fifth of rejector selection's time (perf), called once per crop
+/// per candidate block.
+fn l2_hys_votes(v: &mut [f32]) {
+    fn sum_sq(v: &[f32]) -> f32 {
+        let mut lanes = [0.0f32; 8];
+        let chunks = v.chunks_exact(8);
+        let tail: f32 = chunks.remainder().iter().map(|x| x * x).sum();
+        for c in chunks {
+            for l in 0..8 {
+                lanes[l] += c[l] * c[l];
+            }
+        }
+        lanes.iter().sum::<f32>() + tail
+    }
+    // 1 / VOTE_SCALE is a power of two: exact.
+    let unit = 1.0 / VOTE_SCALE;
+    let n = (sum_sq(v) * unit * unit + L2_HYS_EPS * L2_HYS_EPS).sqrt();
+    let r = unit / n;
+    v.iter_mut().for_each(|x| *x *= r);
+    let before = sum_sq(v);
+    v.iter_mut().for_each(|x| *x = x.min(L2_HYS_CLIP));
+    let after = sum_sq(v);
+    if after > 0.0 {
+        let k = (before / after).sqrt();
+        v.iter_mut().for_each(|x| *x *= k);
+    }
+}
+
+/// Crops whose integral histograms are computed at a time while a [`CornerTable`] is filled: bounds
+/// the crop-major copies held at once (about 50 KB each on the 4 px grid, 0.7 MB on the 1 px one).
+const TABLE_CHUNK: usize = 256;
+
+/// A node's integral histograms laid out corner-major: for every grid corner of the window, the
+/// corner vectors (`bins` wrapping sums) of all the node's crops one after the other.
+///
+/// Why: a candidate block reads `(cells + 1)²` corners of every crop. Crop by crop, from one
+/// integral histogram per crop (hundreds of MB per node near the root), every crop cost that many
+/// cache misses, and reading blocks was about 60 % of rejector selection (perf, 2,500 candidates a
+/// branch). Corner-major, the same reads are `(cells + 1)²` sequential streams.
+pub(crate) struct CornerTable {
+    crops: usize,
+    bins: usize,
+    grid: usize,
+    /// Usable width and height in pixels (whole cells of the grid).
+    width: usize,
+    height: usize,
+    corners_x: usize,
+    /// Corner `(cx, cy)` of crop `k`, bin `b`: `data[((cy * corners_x + cx) * crops + k) * bins + b]`.
+    data: Vec<u32>,
+}
+
+impl CornerTable {
+    /// The table of the crops `members` of `crops`, each histogram like the empty `template`,
+    /// computed on `threads` threads.
+    pub(crate) fn new(crops: &LabelledCrops, members: &[usize], template: &IntegralHistogram, threads: usize) -> Self {
+        let (bins, stride, grid) = (template.binning().bins(), template.binning().stride(), template.grid());
+        let (corners_x, corners_y) = (W / grid + 1, H / grid + 1);
+        let n = members.len();
+        let column = n * bins;
+        let mut data = vec![0u32; corners_x * corners_y * column];
+        if column == 0 {
+            return Self { crops: 0, bins, grid, width: W / grid * grid, height: H / grid * grid, corners_x, data };
+        }
+        for (c, part) in members.chunks(TABLE_CHUNK).enumerate() {
+            let hists = integrals(crops, part, template, threads);
+            let first = c * TABLE_CHUNK * bins;
+            let per = (corners_x * corners_y).div_ceil(threads.max(1)).max(1);
+            std::thread::scope(|s| {
+                for (t, columns) in data.chunks_mut(per * column).enumerate() {
+                    let hists = &hists;
+                    s.spawn(move || {
+                        for (j, col) in columns.chunks_exact_mut(column).enumerate() {
+                            let at = (t * per + j) * stride;
+                            let out = &mut col[first..][..hists.len() * bins];
+                            for (h, o) in hists.iter().zip(out.chunks_exact_mut(bins)) {
+                                // An uncomputed histogram (never: crops are 96x160) reads as zeros.
+                                if let Some(v) = h.data().get(at..at + bins) {
+                                    o.copy_from_slice(v);
+                                }
+                            }
+                        }
+                    });
+                }
+            });
+        }
+        Self { crops: n, bins, grid, width: W / grid * grid, height: H / grid * grid, corners_x, data }
+    }
+
+    /// Appends to `out`, for each crop index `k` of `which` (into the table's crops), the
+    /// descriptor of the block of `shape` at (x, y): [`IntegralHistogram::block`] on that crop's
+    /// histogram, up to float rounding ([`l2_hys_votes`]). False (nothing written) when the
+    /// block is off the grid or outside the window.
+    pub(crate) fn blocks(&self, x: usize, y: usize, shape: &BlockShape, which: &[usize], out: &mut Vec<f32>) -> bool {
+        let s = self.grid;
+        let (w, h) = (shape.width_px(), shape.height_px());
+        if !shape.on_grid(s) || x % s != 0 || y % s != 0 || x + w > self.width || y + h > self.height {
+            return false;
+        }
+        let (c, bins, n) = (shape.cells(), self.bins, self.crops);
+        // Column offsets of the (c + 1)² corners; at most 5 x 5 (cells <= 4).
+        let mut base = [0usize; 25];
+        for j in 0..=c {
+            for i in 0..=c {
+                let (cx, cy) = ((x + i * w / c) / s, (y + j * h / c) / s);
+                base[j * (c + 1) + i] = (cy * self.corners_x + cx) * n * bins;
+            }
+        }
+        let dims = shape.descriptor_len(bins);
+        for &k in which {
+            let at = out.len();
+            out.resize(at + dims, 0.0);
+            let o = &mut out[at..];
+            let off = k * bins;
+            for cy in 0..c {
+                for cx in 0..c {
+                    let corner = |i: usize, j: usize| &self.data[base[j * (c + 1) + i] + off..][..bins];
+                    let (a, b) = (corner(cx, cy), corner(cx + 1, cy));
+                    let (cc, d) = (corner(cx, cy + 1), corner(cx + 1, cy + 1));
+                    let cell = &mut o[(cy * c + cx) * bins..][..bins];
+                    for m in 0..bins {
+                        cell[m] = d[m].wrapping_sub(b[m]).wrapping_sub(cc[m]).wrapping_add(a[m]) as f32;
+                    }
+                }
+            }
+            l2_hys_votes(o);
+        }
+        true
+    }
+}
+
 #[allow(clippy::too_many_arguments)]
 fn branch(
     crops: &LabelledCrops,
     members: &[usize],
-    hists: &[IntegralHistogram],
+    table: &CornerTable,
     positive_classes: &[usize],
     edges: &ClassEdges,
     p_node: &[f32],
@@ -345,8 +478,10 @@ fn branch(
             in_bag[i] = true;
         }
     }
-    let bag_labels: Vec<bool> = (0..labels.len()).filter(|&i| in_bag[i]).map(|i| labels[i]).collect();
-    let oob_labels: Vec<bool> = (0..labels.len()).filter(|&i| !in_bag[i]).map(|i| labels[i]).collect();
+    let bag_index: Vec<usize> = (0..labels.len()).filter(|&i| in_bag[i]).collect();
+    let oob_index: Vec<usize> = (0..labels.len()).filter(|&i| !in_bag[i]).collect();
+    let bag_labels: Vec<bool> = bag_index.iter().map(|&i| labels[i]).collect();
+    let oob_labels: Vec<bool> = oob_index.iter().map(|&i| labels[i]).collect();
     let bag_pos = bag_labels.iter().filter(|&&l| l).count().max(1);
     let bag_neg = (bag_labels.len() - bag_pos).max(1);
     let svm_options = SvmOptions {
@@ -368,29 +503,36 @@ fn branch(
             (x, y, shape, rng.fork(k as u64))
         })
         .collect();
-    let chunk = candidates.len().div_ceil(options.threads).max(1);
-    let results: Vec<Option<Scored>> = std::thread::scope(|s| {
-        let handles: Vec<_> = candidates
+    // On a coarse grid the proposal often draws a block again (2,500 draws, a few thousand places
+    // on the 4 px grid): a repeat takes the first draw's rejector instead of training its own.
+    let mut first_of: HashMap<(usize, usize, BlockShape), usize> = HashMap::with_capacity(candidates.len());
+    let origin: Vec<usize> = candidates
+        .iter()
+        .enumerate()
+        .map(|(k, (x, y, shape, _))| *first_of.entry((*x, *y, *shape)).or_insert(k))
+        .collect();
+    let unique: Vec<usize> = (0..candidates.len()).filter(|&k| origin[k] == k).collect();
+    let chunk = unique.len().div_ceil(options.threads).max(1);
+    let trained: Vec<Option<Scored>> = std::thread::scope(|s| {
+        let handles: Vec<_> = unique
             .chunks(chunk)
             .map(|part| {
-                let (bag_labels, oob_labels, in_bag, svm_options) = (&bag_labels, &oob_labels, &in_bag, &svm_options);
+                let (bag_labels, oob_labels, svm_options) = (&bag_labels, &oob_labels, &svm_options);
+                let (bag_index, oob_index, candidates) = (&bag_index, &oob_index, &candidates);
                 s.spawn(move || {
                     let mut bag = Vec::new();
                     let mut oob = Vec::new();
                     let mut scores = Vec::new();
                     part.iter()
-                        .map(|(x, y, shape, rng)| {
+                        .map(|&k| {
+                            let (x, y, shape, rng) = &candidates[k];
                             let dims = shape.descriptor_len(bins);
                             bag.clear();
                             oob.clear();
-                            let mut h = vec![0.0f32; dims];
-                            for (k, hist) in hists.iter().enumerate() {
-                                hist.block(*x, *y, shape, &mut h).ok()?;
-                                if in_bag[k] {
-                                    bag.extend_from_slice(&h);
-                                } else {
-                                    oob.extend_from_slice(&h);
-                                }
+                            if !(table.blocks(*x, *y, shape, bag_index, &mut bag)
+                                && table.blocks(*x, *y, shape, oob_index, &mut oob))
+                            {
+                                return None;
                             }
                             let (model, _) = svm::train(&bag, dims, bag_labels, svm_options, &mut rng.clone()).ok()?;
                             scores.clear();
@@ -413,6 +555,11 @@ fn branch(
             .collect();
         handles.into_iter().flat_map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p))).collect()
     });
+    let mut slot = vec![usize::MAX; candidates.len()];
+    for (j, &k) in unique.iter().enumerate() {
+        slot[k] = j;
+    }
+    let results: Vec<Option<Scored>> = origin.iter().map(|&k| trained[slot[k]].clone()).collect();
     let mut scored: Vec<Scored> = results.into_iter().flatten().collect();
     let usable = scored.len();
     // Stable: ties keep the drawing order, so the ranking is reproducible.
@@ -478,6 +625,71 @@ mod tests {
             })
             .count();
         assert_eq!(near, 5);
+    }
+
+    #[test]
+    fn a_block_drawn_twice_gets_the_first_draws_rejector() {
+        let c = crops(20, 4);
+        let children = vec![vec![], vec![], vec![0, 1]];
+        let classes = vec![vec![0], vec![1], vec![0, 1]];
+        let options = RejectorOptions { candidates: 300, keep: 300, ..RejectorOptions::default() };
+        let pools = select(&c, &TreeView { children: &children, classes: &classes }, &options, &|_, _| {}).unwrap();
+        let mut repeats = 0;
+        for p in &pools {
+            for (i, a) in p.rejectors.iter().enumerate() {
+                for b in &p.rejectors[..i] {
+                    let (ra, rb) = (&a.rejector, &b.rejector);
+                    if (ra.x, ra.y, ra.shape) == (rb.x, rb.y, rb.shape) {
+                        assert_eq!(a, b);
+                        repeats += 1;
+                    }
+                }
+            }
+        }
+        // 300 draws concentrated on one patch, on the 4 px grid: repeats are certain.
+        assert!(repeats > 0);
+    }
+
+    #[test]
+    fn the_corner_table_reads_the_blocks_the_histograms_do() {
+        let c = crops(6, 3);
+        let binning = Binning::from_options(&BinningOptions::default()).unwrap();
+        let bins = binning.bins();
+        for grid in [1usize, 4] {
+            let template = IntegralHistogram::with_grid(binning, grid).unwrap();
+            // A subset in another order than the crops'.
+            let members: Vec<usize> = vec![7, 0, 3, 11, 4, 9];
+            let table = CornerTable::new(&c, &members, &template, 2);
+            let hists = integrals(&c, &members, &template, 1);
+            let mut rng = Rng::new(9);
+            let which = [0usize, 2, 5, 3];
+            for shape in BlockShape::thesis_space_on_grid(grid) {
+                for _ in 0..4 {
+                    let x = rng.below(((W - shape.width_px()) / grid + 1) as u32) as usize * grid;
+                    let y = rng.below(((H - shape.height_px()) / grid + 1) as u32) as usize * grid;
+                    let mut out = vec![7.0];
+                    assert!(table.blocks(x, y, &shape, &which, &mut out));
+                    let dims = shape.descriptor_len(bins);
+                    assert_eq!(out.len(), 1 + which.len() * dims);
+                    let mut want = vec![0.0f32; dims];
+                    for (r, &k) in which.iter().enumerate() {
+                        hists[k].block(x, y, &shape, &mut want).unwrap();
+                        for (a, b) in out[1 + r * dims..][..dims].iter().zip(&want) {
+                            assert!((a - b).abs() < 1e-5, "{shape:?} at ({x}, {y}): {a} vs {b}");
+                        }
+                    }
+                }
+            }
+            // Outside the window, or off the grid: nothing is written.
+            let shape = BlockShape::thesis_space_on_grid(grid).next().unwrap();
+            let mut out = Vec::new();
+            assert!(!table.blocks(W - shape.width_px() + grid, 0, &shape, &which, &mut out));
+            assert!(!table.blocks(0, H - shape.height_px() + grid, &shape, &which, &mut out));
+            if grid > 1 {
+                assert!(!table.blocks(1, 0, &shape, &which, &mut out));
+            }
+            assert!(out.is_empty());
+        }
     }
 
     #[test]
