@@ -108,8 +108,7 @@ pub struct TrainReport {
 /// has no example, a feature is not finite, or an option is out of range (see [`SvmOptions`]).
 ///
 /// # Allocations
-/// The dual variables, their diagonal terms and an index (O(n)), the weights (O(dims), in f64 while
-/// training).
+/// The dual variables, their diagonal terms and an index (O(n)), the weights (O(dims)).
 pub fn train(
     features: &[f32],
     dims: usize,
@@ -164,15 +163,47 @@ fn validate(features: &[f32], dims: usize, labels: &[bool], options: &SvmOptions
     Ok(())
 }
 
-/// The solver proper, on validated input. Returns the model, the dual variables (for tests) and
-/// the report.
-fn solve(
+/// What [`solve`] returns: the model, the dual variables (for tests) and the report.
+type Solution = (LinearSvm, Vec<f64>, TrainReport);
+
+/// The solver proper, on validated input: [`solve_body`] compiled for AVX2 where the CPU has it.
+///
+/// Why: rejector selection trains one SVM per candidate block (2,500 a branch), and the dot
+/// products and weight updates are most of the solver's time; the baseline x86-64 build has only
+/// SSE2. The explicit lanes of [`dot`] fix the order of every addition and Rust never fuses a
+/// multiply and an add by itself, so both builds give the same bits (tested).
+///
+/// The weights are f32 (LIBLINEAR keeps them in double): eight lanes a 256-bit vector and no
+/// conversion in the two inner loops. The dual variables, the bias and the gradients stay f64;
+/// the tests check the optimum, the KKT conditions and the duality gap to 1e-3.
+fn solve(features: &[f32], dims: usize, labels: &[bool], options: &SvmOptions, rng: &mut Rng) -> Solution {
+    #[cfg(target_arch = "x86_64")]
+    #[allow(unsafe_code)]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2, checked just above.
+        return unsafe { solve_avx2(features, dims, labels, options, rng) };
+    }
+    solve_body::<true>(features, dims, labels, options, rng)
+}
+
+/// [`solve_body`] with AVX2 enabled.
+#[cfg(target_arch = "x86_64")]
+#[allow(unsafe_code)]
+#[target_feature(enable = "avx2")]
+unsafe fn solve_avx2(features: &[f32], dims: usize, labels: &[bool], options: &SvmOptions, rng: &mut Rng) -> Solution {
+    solve_body::<true>(features, dims, labels, options, rng)
+}
+
+/// The dual coordinate descent, with LIBLINEAR's shrinking if `SHRINK` (always but in a test that
+/// checks shrinking changes nothing but the time); inlined into [`solve`] and [`solve_avx2`].
+#[inline(always)]
+fn solve_body<const SHRINK: bool>(
     features: &[f32],
     dims: usize,
     labels: &[bool],
     options: &SvmOptions,
     rng: &mut Rng,
-) -> (LinearSvm, Vec<f64>, TrainReport) {
+) -> Solution {
     let n = labels.len();
     let row = |i: usize| &features[i * dims..(i + 1) * dims];
     // Per class: (diagonal term D, upper bound U) of the dual, LIBLINEAR's `diag` and `upper_bound`.
@@ -190,7 +221,7 @@ fn solve(
     let qd: Vec<f64> = (0..n).map(|i| f64::from(dot(row(i), row(i))) + 1.0 + bound(i).0).collect();
 
     let mut alpha = vec![0.0f64; n];
-    let mut w = vec![0.0f64; dims];
+    let mut w = vec![0.0f32; dims];
     let mut b = 0.0f64;
     let mut index: Vec<usize> = (0..n).collect();
     let mut active = n;
@@ -212,16 +243,16 @@ fn solve(
             let x = row(i);
             let y = if labels[i] { 1.0f64 } else { -1.0 };
             let (diag, upper) = bound(i);
-            let g = y * (dot64(&w, x) + b) - 1.0 + diag * alpha[i];
+            let g = y * (f64::from(dot(&w, x)) + b) - 1.0 + diag * alpha[i];
             let pg = if alpha[i] == 0.0 {
-                if g > pg_max_old {
+                if SHRINK && g > pg_max_old {
                     active -= 1;
                     index.swap(s, active);
                     continue;
                 }
                 g.min(0.0)
             } else if alpha[i] == upper {
-                if g < pg_min_old {
+                if SHRINK && g < pg_min_old {
                     active -= 1;
                     index.swap(s, active);
                     continue;
@@ -236,8 +267,9 @@ fn solve(
                 let old = alpha[i];
                 alpha[i] = (old - g / qd[i]).clamp(0.0, upper);
                 let step = (alpha[i] - old) * y;
+                let step32 = step as f32;
                 for (wj, &xj) in w.iter_mut().zip(x) {
-                    *wj += step * f64::from(xj);
+                    *wj += step32 * xj;
                 }
                 b += step;
             }
@@ -258,7 +290,7 @@ fn solve(
         pg_min_old = if pg_min >= 0.0 { f64::NEG_INFINITY } else { pg_min };
     }
 
-    let svm = LinearSvm { weights: w.iter().map(|&v| v as f32).collect(), bias: b as f32 };
+    let svm = LinearSvm { weights: w, bias: b as f32 };
     (svm, alpha, TrainReport { iterations, converged })
 }
 
@@ -272,9 +304,28 @@ fn solve(
 /// class with no example has both its rate terms taken as 0 (its denominator as 1). Allocates a
 /// sorted copy of the pairs.
 pub fn roc_threshold(scores: &[f32], labels: &[bool]) -> (f32, f32, f32) {
-    let mut pairs: Vec<(f32, bool)> =
-        scores.iter().zip(labels).filter(|(s, _)| !s.is_nan()).map(|(&s, &l)| (s, l)).collect();
-    pairs.sort_by(|a, b| b.0.total_cmp(&a.0));
+    // Sorted by score, highest first, as integers: the score's bits mapped to an order-preserving
+    // u32 (f32::total_cmp's order) above the label bit. Ties need no stable order (they turn
+    // positive together), so an unstable integer sort does: it runs once per candidate block.
+    let mut keys: Vec<u64> = scores
+        .iter()
+        .zip(labels)
+        .filter(|(s, _)| !s.is_nan())
+        .map(|(&s, &l)| {
+            let bits = s.to_bits();
+            let ordered = if bits >> 31 == 1 { !bits } else { bits | 1 << 31 };
+            u64::from(ordered) << 1 | u64::from(l)
+        })
+        .collect();
+    keys.sort_unstable_by(|a, b| b.cmp(a));
+    let pairs: Vec<(f32, bool)> = keys
+        .iter()
+        .map(|&k| {
+            let ordered = (k >> 1) as u32;
+            let bits = if ordered >> 31 == 1 { ordered & !(1 << 31) } else { !ordered };
+            (f32::from_bits(bits), k & 1 == 1)
+        })
+        .collect();
     let positives = labels.iter().take(scores.len()).filter(|&&l| l).count().max(1) as f32;
     let negatives = labels.iter().take(scores.len()).filter(|&&l| !l).count().max(1) as f32;
     let distance = |fp: f32, tp: f32| fp * fp + (1.0 - tp) * (1.0 - tp);
@@ -304,6 +355,7 @@ pub fn roc_threshold(scores: &[f32], labels: &[bool]) -> (f32, f32, f32) {
 }
 
 /// `a·b` over the common length, in eight independent lanes so that the compiler vectorises it.
+#[inline(always)]
 fn dot(a: &[f32], b: &[f32]) -> f32 {
     let n = a.len().min(b.len());
     let (a, b) = (&a[..n], &b[..n]);
@@ -316,20 +368,6 @@ fn dot(a: &[f32], b: &[f32]) -> f32 {
         }
     }
     lanes.iter().sum::<f32>() + tail
-}
-
-/// `w·x` with `w` kept in f64 (the solver's weights, which take thousands of small updates), in four
-/// lanes.
-fn dot64(w: &[f64], x: &[f32]) -> f64 {
-    let mut l = [0.0f64; 4];
-    let (cw, cx) = (w.chunks_exact(4), x.chunks_exact(4));
-    let t: f64 = cw.remainder().iter().zip(cx.remainder()).map(|(a, &b)| a * f64::from(b)).sum();
-    for (a, b) in cw.zip(cx) {
-        for k in 0..4 {
-            l[k] += a[k] * f64::from(b[k]);
-        }
-    }
-    l.iter().sum::<f64>() + t
 }
 
 #[cfg(test)]
@@ -573,6 +611,96 @@ mod tests {
             SvmOptions { loss: Loss::Hinge, c: 100.0, epsilon: 1e-6, max_iterations: 2, ..SvmOptions::default() };
         let (_, report) = train(&features, 10, &labels, &options, &mut Rng::new(8)).unwrap();
         assert_eq!(report, TrainReport { iterations: 2, converged: false });
+    }
+
+    #[test]
+    fn the_avx2_build_gives_the_same_bits_as_the_baseline_build() {
+        // On a CPU with AVX2, `solve` runs the AVX2 build; `solve_body` here is the SSE2 one.
+        for dims in [36usize, 81, 13] {
+            let (features, labels) = synthetic(600, dims, 0.1, 20 + dims as u64);
+            for loss in [Loss::Hinge, Loss::SquaredHinge] {
+                let o = SvmOptions { loss, c: 0.3, positive_weight: 1.7, ..SvmOptions::default() };
+                let a = solve(&features, dims, &labels, &o, &mut Rng::new(4));
+                let b = solve_body::<true>(&features, dims, &labels, &o, &mut Rng::new(4));
+                assert_eq!(a, b, "{dims} {loss:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn shrinking_reaches_the_solution_without_shrinking() {
+        let (dims, n) = (20, 800);
+        let (features, labels) = synthetic(n, dims, 0.15, 21);
+        for loss in [Loss::Hinge, Loss::SquaredHinge] {
+            let o = SvmOptions { loss, epsilon: 1e-4, max_iterations: 100_000, ..SvmOptions::default() };
+            let (shrunk, alpha_s, report_s) = solve_body::<true>(&features, dims, &labels, &o, &mut Rng::new(6));
+            let (full, alpha_f, report_f) = solve_body::<false>(&features, dims, &labels, &o, &mut Rng::new(6));
+            assert!(report_s.converged && report_f.converged, "{report_s:?} {report_f:?}");
+            // The same optimum (the primal is strictly convex, so w is unique): weights and
+            // objective agree to the tolerance.
+            for (a, b) in shrunk.weights.iter().chain([&shrunk.bias]).zip(full.weights.iter().chain([&full.bias])) {
+                assert!((a - b).abs() < 2e-3 * (1.0 + b.abs()), "{loss:?}: {a} vs {b}");
+            }
+            let (ps, pf) = (primal(&shrunk, &features, dims, &labels, &o), primal(&full, &features, dims, &labels, &o));
+            assert!((ps - pf).abs() < 1e-4 * pf, "{loss:?}: {ps} vs {pf}");
+            let (ds, df) = (dual(&alpha_s, &features, dims, &labels, &o), dual(&alpha_f, &features, dims, &labels, &o));
+            assert!((ds - df).abs() < 1e-4 * df.abs(), "{loss:?}: {ds} vs {df}");
+        }
+    }
+
+    #[test]
+    fn roc_threshold_agrees_with_a_plain_sort_on_random_scores() {
+        // The reference: a stable sort on the scores, then the same sweep.
+        fn reference(scores: &[f32], labels: &[bool]) -> (f32, f32, f32) {
+            let mut pairs: Vec<(f32, bool)> =
+                scores.iter().zip(labels).filter(|(s, _)| !s.is_nan()).map(|(&s, &l)| (s, l)).collect();
+            pairs.sort_by(|a, b| b.0.total_cmp(&a.0));
+            let positives = labels.iter().filter(|&&l| l).count().max(1) as f32;
+            let negatives = labels.iter().filter(|&&l| !l).count().max(1) as f32;
+            let (mut best, mut best_d, mut tp, mut fp, mut k) = ((f32::INFINITY, 0.0, 0.0), 1.0f32, 0, 0, 0);
+            while k < pairs.len() {
+                let t = pairs[k].0;
+                while k < pairs.len() && pairs[k].0 == t {
+                    if pairs[k].1 {
+                        tp += 1;
+                    } else {
+                        fp += 1;
+                    }
+                    k += 1;
+                }
+                let (fpr, tpr) = (fp as f32 / negatives, tp as f32 / positives);
+                let d = fpr * fpr + (1.0 - tpr) * (1.0 - tpr);
+                if d < best_d {
+                    (best_d, best) = (d, (t, fpr, tpr));
+                }
+            }
+            best
+        }
+        let mut rng = Rng::new(30);
+        for case in 0..200 {
+            let n = 1 + rng.below(300) as usize;
+            // Few distinct values in some cases (ties), signed zeros, infinities and NaNs.
+            let levels = if case % 3 == 0 { 5 } else { 1 << 20 };
+            let scores: Vec<f32> = (0..n)
+                .map(|_| match rng.below(50) {
+                    0 => f32::NAN,
+                    1 => -0.0,
+                    2 => 0.0,
+                    3 => f32::NEG_INFINITY,
+                    4 => f32::INFINITY,
+                    _ => (rng.below(levels) as f32 / levels as f32 - 0.5) * 10.0,
+                })
+                .collect();
+            let labels: Vec<bool> = scores
+                .iter()
+                .map(|&s| if s.is_finite() && s > 0.0 { rng.chance(0.8) } else { rng.chance(0.3) })
+                .collect();
+            let (got, want) = (roc_threshold(&scores, &labels), reference(&scores, &labels));
+            assert!(
+                got.0.to_bits() == want.0.to_bits() && got.1 == want.1 && got.2 == want.2,
+                "case {case}: {got:?} vs {want:?}"
+            );
+        }
     }
 
     #[test]
