@@ -39,7 +39,7 @@ pub(crate) const USAGE: &str = "usage:
                               [--views V] [--phases P] [--candidates N] [--keep N] [--ship-keep N]
                               [--per-class N] [--background N] [--hard-negatives PASSES] [--person-negatives]
                               [--cascades N]
-                              [--max-branches K] [--hist-grid PX]
+                              [--max-branches K] [--hist-grid PX] [--orientations N]
                               [--threads T] [--sheets DIR]
       train the randomized hierarchical cascades (thesis ch. 6) on the rendered and TUD training crops
       (the data set of `train data` with 48 renders per class unless --renders-per-class says otherwise),
@@ -49,7 +49,8 @@ pub(crate) const USAGE: &str = "usage:
       passes of mining false detections on the INRIA training backgrounds and retraining, printing
       false positives per held-out background image after each; --person-negatives also mines the TUD
       training photos for detections that are none of their people (parts, wrong scales); --hist-grid puts blocks on a grid of PX
-      pixels (4 by default, what the detector's fast histograms need; 1: anywhere, as cascades-v1)
+      pixels (4 by default, what the detector's fast histograms need; 1: anywhere, as cascades-v1);
+      --orientations N gives the LLR maps N orientation channels (1 by default, as the thesis on MoBo)
       (needs --features train)
   cascade-pose train verifier --cascades IN --out FILE [--hard-negatives PASSES] [--c C (0.1)] [--jitter K]
                               [--seed N] [--data DIR] [--data-seed N] [--threads T]
@@ -66,8 +67,9 @@ pub(crate) const USAGE: &str = "usage:
       prints each regressor's kernel width, relevance vectors and held-out error (needs --features train)
   cascade-pose eval classes (--model FILE | --train) [--baselines] [--trees N] [--data DIR]
                             [--data-seed N] [--renders-per-class K] [--keeps 10,50,100,400]
-                            [--counts 1,10,100,1000] [--seed N]
-      held-out accuracy of a cascades blob (or of cascades trained in this run, timed) on rendered and
+                            [--counts 1,10,100,1000] [--seed N] [--orientations N]
+      held-out accuracy of a cascades blob (or of cascades trained in this run, timed, with N
+      orientation channels in the LLR maps) on rendered and
       real (TUD) test crops, per n_h and n_c; with --baselines, next to one-vs-all SVMs, a random
       forest and PSH trained in the same run on the same crops (needs --features train)
   cascade-pose eval tracker [--model models/torus-v1.bin] [--particles 20,50,100,200,500,1000,2000] [--runs R (3)]

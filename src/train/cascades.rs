@@ -169,7 +169,7 @@ pub fn train(
     progress: &(dyn Fn(&str, usize, usize) + Sync),
 ) -> Result<Trained> {
     let n = options.grid.len();
-    let edges = ClassEdges::from_crops(&train.crops, n, 1)?;
+    let edges = ClassEdges::from_crops(&train.crops, n, options.rejectors.orientations)?;
     if let Some(empty) = edges.counts().iter().position(|&c| c == 0) {
         return Err(Error::InvalidOption {
             name: "class",

@@ -95,6 +95,10 @@ pub struct RejectorOptions {
     pub svm: SvmOptions,
     /// τ of eq. 6.3 for the proposal maps.
     pub tau: f32,
+    /// Orientation channels n_θ of the LLR maps (eqs. 6.1-6.6) behind the proposals and the class
+    /// hierarchy: 1, plain gradient magnitude, as the thesis on MoBo (measured against 4 in
+    /// `models/README.md`).
+    pub orientations: usize,
     /// The floor ε added to the proposal (a fraction of its largest value).
     pub proposal_floor: f32,
     /// Seed of every random choice.
@@ -105,7 +109,8 @@ pub struct RejectorOptions {
 
 impl Default for RejectorOptions {
     /// 2,500 candidates and 400 kept per branch as in the thesis, at most 120 crops a class per
-    /// node, no background windows, 9 unsigned bins, `C` = 0.1 with the squared hinge, τ = 0.02, a 5 % proposal floor,
+    /// node, no background windows, 9 unsigned bins, `C` = 0.1 with the squared hinge, τ = 0.02, one
+    /// orientation channel, a 5 % proposal floor,
     /// two threads.
     fn default() -> Self {
         Self {
@@ -117,6 +122,7 @@ impl Default for RejectorOptions {
             hist_grid_px: 4,
             svm: SvmOptions { c: 0.1, ..SvmOptions::default() },
             tau: DEFAULT_TAU,
+            orientations: 1,
             proposal_floor: 0.05,
             seed: 1,
             threads: 2,
@@ -196,7 +202,7 @@ pub fn select(
         return Err(invalid("class", c.to_string(), "classes of the tree's leaves, or BACKGROUND"));
     }
     let background: Vec<usize> = (0..crops.len()).filter(|&i| crops.classes[i] == BACKGROUND).collect();
-    let edges = ClassEdges::from_crops(crops, classes, 1)?;
+    let edges = ClassEdges::from_crops(crops, classes, options.orientations)?;
     let template = IntegralHistogram::with_grid(binning, options.hist_grid_px)?;
     let shapes: Vec<BlockShape> = BlockShape::thesis_space_on_grid(options.hist_grid_px).collect();
     let inner: Vec<usize> = (0..tree.children.len()).filter(|&n| !tree.children[n].is_empty()).collect();

@@ -149,6 +149,7 @@ pub fn train_cascades(args: &[String]) -> Result<(), String> {
             "--cascades" => options.cascades = number(flag, it.next())?,
             "--threads" => r.threads = number(flag, it.next())?,
             "--hist-grid" => r.hist_grid_px = number(flag, it.next())?,
+            "--orientations" => r.orientations = number(flag, it.next())?,
             "--max-branches" => {
                 let k = number(flag, it.next())?;
                 options.hierarchy = HierarchyOptions { max_branches: (k > 0).then_some(k), ..options.hierarchy };
@@ -357,6 +358,7 @@ pub fn eval_classes(args: &[String]) -> Result<(), String> {
     let mut keeps = vec![10, 50, 100, 400];
     let mut counts = vec![1, 10, 100, 1000];
     let mut seed = 7u64;
+    let mut orientations = 1usize;
     let mut it = args.iter();
     while let Some(flag) = it.next() {
         if data.take(flag, &mut it)? {
@@ -370,6 +372,7 @@ pub fn eval_classes(args: &[String]) -> Result<(), String> {
             "--train" => retrain = true,
             "--baselines" => baselines = true,
             "--trees" => trees = number(flag, it.next())?,
+            "--orientations" => orientations = number(flag, it.next())?,
             other => return Err(format!("unknown option `{other}`\n{}", crate::USAGE)),
         }
     }
@@ -381,7 +384,8 @@ pub fn eval_classes(args: &[String]) -> Result<(), String> {
             (path.display().to_string(), model, None)
         }
         (None, true) => {
-            let options = CascadeOptions::default();
+            let mut options = CascadeOptions::default();
+            options.rejectors.orientations = orientations;
             let train = class_set(&set, &options.grid, Split::Train, Group::All);
             let t = Instant::now();
             let trained = cascades::train(&train, &options, &crate::progress_bar()).map_err(|e| e.to_string())?;
