@@ -318,40 +318,40 @@ pub fn roc_threshold(scores: &[f32], labels: &[bool]) -> (f32, f32, f32) {
         })
         .collect();
     keys.sort_unstable_by(|a, b| b.cmp(a));
-    let pairs: Vec<(f32, bool)> = keys
-        .iter()
-        .map(|&k| {
-            let ordered = (k >> 1) as u32;
-            let bits = if ordered >> 31 == 1 { ordered & !(1 << 31) } else { !ordered };
-            (f32::from_bits(bits), k & 1 == 1)
-        })
-        .collect();
-    let positives = labels.iter().take(scores.len()).filter(|&&l| l).count().max(1) as f32;
-    let negatives = labels.iter().take(scores.len()).filter(|&&l| !l).count().max(1) as f32;
-    let distance = |fp: f32, tp: f32| fp * fp + (1.0 - tp) * (1.0 - tp);
-    let mut best = (f32::INFINITY, 0.0, 0.0);
-    let mut best_distance = distance(0.0, 0.0);
-    let (mut tp, mut fp) = (0usize, 0usize);
+    let score = |k: u64| {
+        let ordered = (k >> 1) as u32;
+        f32::from_bits(if ordered >> 31 == 1 { ordered & !(1 << 31) } else { !ordered })
+    };
+    let positives = labels.iter().take(scores.len()).filter(|&&l| l).count().max(1) as u64;
+    let negatives = labels.iter().take(scores.len()).filter(|&&l| !l).count().max(1) as u64;
+    // The squared distance times (positives · negatives)², in integers: exact, so that ties are
+    // ties, and no division per threshold in the sweep (it runs once per candidate block).
+    let distance = |fp: u64, tp: u64| {
+        let (a, b) = (u128::from(fp * positives), u128::from((positives - tp) * negatives));
+        a * a + b * b
+    };
+    let mut best = (f32::INFINITY, 0, 0);
+    let mut best_distance = distance(0, 0);
+    let (mut tp, mut fp) = (0u64, 0u64);
     let mut k = 0;
-    while k < pairs.len() {
-        let threshold = pairs[k].0;
+    while k < keys.len() {
+        let threshold = score(keys[k]);
         // Everything tied at this score turns positive together.
-        while k < pairs.len() && pairs[k].0 == threshold {
-            if pairs[k].1 {
+        while k < keys.len() && score(keys[k]) == threshold {
+            if keys[k] & 1 == 1 {
                 tp += 1;
             } else {
                 fp += 1;
             }
             k += 1;
         }
-        let (fpr, tpr) = (fp as f32 / negatives, tp as f32 / positives);
-        let d = distance(fpr, tpr);
+        let d = distance(fp, tp);
         if d < best_distance {
             best_distance = d;
-            best = (threshold, fpr, tpr);
+            best = (threshold, fp, tp);
         }
     }
-    best
+    (best.0, best.1 as f32 / negatives as f32, best.2 as f32 / positives as f32)
 }
 
 /// `a·b` over the common length, in eight independent lanes so that the compiler vectorises it.
@@ -655,9 +655,10 @@ mod tests {
             let mut pairs: Vec<(f32, bool)> =
                 scores.iter().zip(labels).filter(|(s, _)| !s.is_nan()).map(|(&s, &l)| (s, l)).collect();
             pairs.sort_by(|a, b| b.0.total_cmp(&a.0));
-            let positives = labels.iter().filter(|&&l| l).count().max(1) as f32;
-            let negatives = labels.iter().filter(|&&l| !l).count().max(1) as f32;
-            let (mut best, mut best_d, mut tp, mut fp, mut k) = ((f32::INFINITY, 0.0, 0.0), 1.0f32, 0, 0, 0);
+            let positives = labels.iter().filter(|&&l| l).count().max(1) as f64;
+            let negatives = labels.iter().filter(|&&l| !l).count().max(1) as f64;
+            let mut best_d = (positives * negatives).powi(2);
+            let (mut best, mut tp, mut fp, mut k) = ((f32::INFINITY, 0.0, 0.0), 0u32, 0u32, 0);
             while k < pairs.len() {
                 let t = pairs[k].0;
                 while k < pairs.len() && pairs[k].0 == t {
@@ -668,10 +669,11 @@ mod tests {
                     }
                     k += 1;
                 }
-                let (fpr, tpr) = (fp as f32 / negatives, tp as f32 / positives);
-                let d = fpr * fpr + (1.0 - tpr) * (1.0 - tpr);
+                // Compared exactly (in f64, exact for these counts): ties are ties.
+                let (a, b) = (f64::from(fp) * positives, (positives - f64::from(tp)) * negatives);
+                let d = a * a + b * b;
                 if d < best_d {
-                    (best_d, best) = (d, (t, fpr, tpr));
+                    (best_d, best) = (d, (t, fp as f32 / negatives as f32, tp as f32 / positives as f32));
                 }
             }
             best
