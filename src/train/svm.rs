@@ -140,7 +140,10 @@ fn validate(features: &[f32], dims: usize, labels: &[bool], options: &SvmOptions
             "at least one example of each class",
         ));
     }
-    if let Some(i) = features.iter().position(|x| !x.is_finite()) {
+    // A branch-free pass first (it vectorises; every rejector candidate goes through it), the
+    // position only for the error.
+    let all_finite = features.chunks(64).all(|c| c.iter().fold(true, |ok, x| ok & x.is_finite()));
+    if let Some(i) = (!all_finite).then(|| features.iter().position(|x| !x.is_finite())).flatten() {
         return Err(invalid("features", format!("{} at index {i}", features[i]), "finite values"));
     }
     let positive_finite = |name: &'static str, v: f32| {
