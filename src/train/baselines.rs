@@ -174,7 +174,8 @@ pub struct BaselineOptions {
 }
 
 impl Default for BaselineOptions {
-    /// The thesis's three grids together, `C` = 0.1, 1,000 trees, 200 tables of 18 bits.
+    /// The thesis's three grids together, `C` = 0.1, 1,000 trees, 200 tables of 18 bits
+    /// ([`PshOptions::default`]).
     fn default() -> Self {
         Self {
             grids: DenseGrid::THESIS.to_vec(),
@@ -300,7 +301,15 @@ mod tests {
         let options = BaselineOptions {
             grids: vec![DenseGrid { cols: 4, rows: 4 }],
             forest: ForestOptions { trees: 20, ..ForestOptions::default() },
-            psh: PshOptions { tables: 20, bits: 8, candidates: 500, keep: 100, pairs: 300, ..PshOptions::default() },
+            psh: PshOptions {
+                tables: 20,
+                bits: 8,
+                candidates: 500,
+                keep: 100,
+                pairs: 300,
+                neighbours: 5,
+                ..PshOptions::default()
+            },
             ..BaselineOptions::default()
         };
         let infos = class_infos(&train, &grid);
