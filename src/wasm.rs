@@ -382,8 +382,10 @@ export interface Track {
 /** One person of `CalibratedTracker.update`: the estimate of the particle filter. */
 export interface CalibratedPerson {
   id: number;
-  /** Ground position (X, Y), metres in the calibration's frame. */
+  /** Ground position (X, Y), metres in the calibration's frame (`ImagePlaneTracker`: the feet pixel). */
   ground: [number, number];
+  /** `ImagePlaneTracker`: the person's scale, pixels per metre (0 for `CalibratedTracker`). */
+  pxPerMetre: number;
   /** Viewpoint θ, radians: the camera's azimuth around the person (0: in front). */
   viewpoint: number;
   /** Gait phase µ in [0, 1). */
@@ -1081,8 +1083,10 @@ impl JsParticleOptions {
 #[serde(rename_all = "camelCase")]
 struct JsCalibratedPerson {
     id: u32,
-    /// Ground position, metres.
+    /// Ground position, metres (`ImagePlaneTracker`: the feet pixel).
     ground: [f32; 2],
+    /// `ImagePlaneTracker`: the scale in pixels per metre (0 in a calibrated scene).
+    px_per_metre: f32,
     viewpoint: f32,
     phase: f32,
     #[serde(rename = "box")]
@@ -1104,6 +1108,12 @@ struct JsCalibratedPerson {
 /// ```
 #[wasm_bindgen]
 pub struct CalibratedTracker {
+    session: ParticleSession,
+}
+
+/// What `CalibratedTracker` and `ImagePlaneTracker` share: the core filter, the reported
+/// estimator and the frame buffers.
+struct ParticleSession {
     core: crate::track::particle::ParticleTracker,
     estimator: crate::track::particle::Estimator,
     rgba: Vec<u8>,
@@ -1112,27 +1122,15 @@ pub struct CalibratedTracker {
     last_ms: f64,
 }
 
-#[wasm_bindgen]
-impl CalibratedTracker {
-    /// `CalibratedTracker.fromBytes(torusModelBytes, calibrationJson, options)`: options
-    /// `particles` (per person, default 500), `seed` (1), `alignment` ("homography" or
-    /// "similarity") and `estimator` ("mc", "map"; the reported pose). Throws for a bad torus blob,
-    /// a calibration the core rejects or one without head points (heights need them), or bad options.
-    #[wasm_bindgen(js_name = fromBytes)]
-    pub fn from_bytes(
-        model: &[u8],
-        calibration: &str,
-        #[wasm_bindgen(unchecked_param_type = "CalibratedTrackerOptions")] options: Option<js_sys::Object>,
-    ) -> Result<CalibratedTracker, JsError> {
-        use crate::track::particle::{Alignment, Estimator, ParticleOptions, ParticleTracker};
-        let o: JsParticleOptions = js_options(
-            options.map_or(JsValue::UNDEFINED, JsValue::from),
-            JsParticleOptions::KEYS,
-            "CalibratedTracker",
-        )?;
-        let model = crate::model::torus::from_bytes(model).map_err(js_error)?;
-        let cal = crate::geometry::calibration::Calibration::from_json(calibration).map_err(js_error)?;
-        let camera = crate::geometry::calibration::SceneCamera::from_calibration(&cal).map_err(js_error)?;
+impl ParticleSession {
+    /// The options of `fromBytes` / `imagePlane` and the estimator reported.
+    fn options(
+        options: Option<js_sys::Object>,
+        what: &str,
+    ) -> Result<(crate::track::particle::ParticleOptions, crate::track::particle::Estimator), JsError> {
+        use crate::track::particle::{Alignment, Estimator, ParticleOptions};
+        let o: JsParticleOptions =
+            js_options(options.map_or(JsValue::UNDEFINED, JsValue::from), JsParticleOptions::KEYS, what)?;
         let mut options = ParticleOptions::default();
         if let Some(n) = o.particles {
             options.particles = to_index("particles", n)?;
@@ -1150,34 +1148,14 @@ impl CalibratedTracker {
             Some("map") => Estimator::Map,
             Some(other) => return Err(JsError::new(&format!("estimator `{other}`: mc or map"))),
         };
-        let core = ParticleTracker::new(model, camera, options).map_err(js_error)?;
-        Ok(Self { core, estimator, rgba: Vec::new(), gray: GrayImage::default(), clock: Clock::new(), last_ms: 0.0 })
+        Ok((options, estimator))
     }
 
-    /// Starts a person at ground point (x, y) metres, viewpoint within ± `thetaSpreadRad` of
-    /// `thetaRad` (π: anywhere), position within `spreadM`. Returns the id. Throws for non-finite
-    /// values or past 32 people.
-    #[wasm_bindgen(js_name = addPerson)]
-    pub fn add_person(
-        &mut self,
-        x_m: f32,
-        y_m: f32,
-        theta_rad: f32,
-        theta_spread_rad: f32,
-        spread_m: f32,
-    ) -> Result<u32, JsError> {
-        self.core.add_person([x_m, y_m], theta_rad, theta_spread_rad, spread_m).map_err(js_error)
+    fn new(core: crate::track::particle::ParticleTracker, estimator: crate::track::particle::Estimator) -> Self {
+        Self { core, estimator, rgba: Vec::new(), gray: GrayImage::default(), clock: Clock::new(), last_ms: 0.0 }
     }
 
-    /// Stops tracking person `id`.
-    pub fn remove(&mut self, id: u32) {
-        self.core.remove(id);
-    }
-
-    /// Reads `frame` at `timestampMs` (a monotonic clock) and returns every person's estimate.
-    /// Throws for a bad frame or a timestamp that is not after the last one; nothing changes then.
-    #[wasm_bindgen(unchecked_return_type = "CalibratedPerson[]")]
-    pub fn update(&mut self, frame: JsFrame, timestamp_ms: f64) -> Result<JsValue, JsError> {
+    fn update(&mut self, frame: JsFrame, timestamp_ms: f64) -> Result<JsValue, JsError> {
         let t0 = self.clock.now_ms();
         let (w, h) = copy_rgba(frame.as_ref(), &mut self.rgba, "update(frame)")?;
         let view = RgbaView::new(&self.rgba, w, h).map_err(js_error)?;
@@ -1194,6 +1172,7 @@ impl CalibratedTracker {
                 Some(JsCalibratedPerson {
                     id: p.id(),
                     ground: [e.state.x, e.state.y],
+                    px_per_metre: e.state.ppm,
                     viewpoint: e.state.theta,
                     phase: e.state.mu,
                     bbox: e.bbox,
@@ -1205,21 +1184,147 @@ impl CalibratedTracker {
             .collect();
         serde_wasm_bindgen::to_value(&people).map_err(serde_error)
     }
+}
+
+#[wasm_bindgen]
+impl CalibratedTracker {
+    /// `CalibratedTracker.fromBytes(torusModelBytes, calibrationJson, options)`: options
+    /// `particles` (per person, default 500), `seed` (1), `alignment` ("homography" or
+    /// "similarity") and `estimator` ("mc", "map"; the reported pose). Throws for a bad torus blob,
+    /// a calibration the core rejects or one without head points (heights need them), or bad options.
+    #[wasm_bindgen(js_name = fromBytes)]
+    pub fn from_bytes(
+        model: &[u8],
+        calibration: &str,
+        #[wasm_bindgen(unchecked_param_type = "CalibratedTrackerOptions")] options: Option<js_sys::Object>,
+    ) -> Result<CalibratedTracker, JsError> {
+        let (options, estimator) = ParticleSession::options(options, "CalibratedTracker")?;
+        let model = crate::model::torus::from_bytes(model).map_err(js_error)?;
+        let cal = crate::geometry::calibration::Calibration::from_json(calibration).map_err(js_error)?;
+        let camera = crate::geometry::calibration::SceneCamera::from_calibration(&cal).map_err(js_error)?;
+        let core = crate::track::particle::ParticleTracker::new(model, camera, options).map_err(js_error)?;
+        Ok(Self { session: ParticleSession::new(core, estimator) })
+    }
+
+    /// Starts a person at ground point (x, y) metres, viewpoint within ± `thetaSpreadRad` of
+    /// `thetaRad` (π: anywhere), position within `spreadM`. Returns the id. Throws for non-finite
+    /// values or past 32 people.
+    #[wasm_bindgen(js_name = addPerson)]
+    pub fn add_person(
+        &mut self,
+        x_m: f32,
+        y_m: f32,
+        theta_rad: f32,
+        theta_spread_rad: f32,
+        spread_m: f32,
+    ) -> Result<u32, JsError> {
+        self.session.core.add_person([x_m, y_m], theta_rad, theta_spread_rad, spread_m).map_err(js_error)
+    }
+
+    /// Stops tracking person `id`.
+    pub fn remove(&mut self, id: u32) {
+        self.session.core.remove(id);
+    }
+
+    /// Reads `frame` at `timestampMs` (a monotonic clock) and returns every person's estimate.
+    /// Throws for a bad frame or a timestamp that is not after the last one; nothing changes then.
+    #[wasm_bindgen(unchecked_return_type = "CalibratedPerson[]")]
+    pub fn update(&mut self, frame: JsFrame, timestamp_ms: f64) -> Result<JsValue, JsError> {
+        self.session.update(frame, timestamp_ms)
+    }
 
     /// Forgets every person and the background model; ids keep counting up.
     pub fn reset(&mut self) {
-        self.core.reset();
+        self.session.core.reset();
     }
 
     /// Milliseconds the last `update()` took (frame copy, evidence and every person's filter).
     #[wasm_bindgen(getter, js_name = lastMs)]
     pub fn last_ms(&self) -> f64 {
-        self.last_ms
+        self.session.last_ms
     }
 
     /// People tracked.
     #[wasm_bindgen(getter, js_name = personCount)]
     pub fn person_count(&self) -> usize {
-        self.core.people().len()
+        self.session.core.people().len()
+    }
+}
+
+/// The particle filter without a calibration, for webcams (`ParticleTracker::image_plane` in
+/// `src/track/particle.rs`): each person's feet pixel, scale, viewpoint and gait phase, the torus
+/// model's silhouettes placed upright at that scale.
+///
+/// ```text
+/// const t = ImagePlaneTracker.fromBytes(torusBytes, {particles: 500, seed: 1});
+/// const id = t.addPerson(feetX, feetY, heightPx / 1.7, thetaRad, Math.PI / 4, 5);  // e.g. from a detection's box
+/// const people = t.update(imageData, performance.now());  // [{id, ground: feet px, pxPerMetre, viewpoint, phase, box, keypoints, keypoints3D, still}]
+/// ```
+#[wasm_bindgen]
+pub struct ImagePlaneTracker {
+    session: ParticleSession,
+}
+
+#[wasm_bindgen]
+impl ImagePlaneTracker {
+    /// `ImagePlaneTracker.fromBytes(torusModelBytes, options)`: the options of
+    /// `CalibratedTracker.fromBytes` (`alignment` has no effect: placement is the similarity).
+    /// Throws for a bad blob or bad options.
+    #[wasm_bindgen(js_name = fromBytes)]
+    pub fn from_bytes(
+        model: &[u8],
+        #[wasm_bindgen(unchecked_param_type = "CalibratedTrackerOptions")] options: Option<js_sys::Object>,
+    ) -> Result<ImagePlaneTracker, JsError> {
+        let (options, estimator) = ParticleSession::options(options, "ImagePlaneTracker")?;
+        let model = crate::model::torus::from_bytes(model).map_err(js_error)?;
+        let core = crate::track::particle::ParticleTracker::image_plane(model, options).map_err(js_error)?;
+        Ok(Self { session: ParticleSession::new(core, estimator) })
+    }
+
+    /// Starts a person with feet at pixel (x, y) and `pxPerMetre` pixels per metre (a box's height
+    /// over 1.7), viewpoint within ± `thetaSpreadRad` of `thetaRad`, position within `spreadPx`.
+    /// Returns the id. Throws for non-finite values, a scale that is not positive, or past 32 people.
+    #[wasm_bindgen(js_name = addPerson)]
+    pub fn add_person(
+        &mut self,
+        x_px: f32,
+        y_px: f32,
+        px_per_metre: f32,
+        theta_rad: f32,
+        theta_spread_rad: f32,
+        spread_px: f32,
+    ) -> Result<u32, JsError> {
+        self.session
+            .core
+            .add_person_in_image([x_px, y_px], px_per_metre, theta_rad, theta_spread_rad, spread_px)
+            .map_err(js_error)
+    }
+
+    /// Stops tracking person `id`.
+    pub fn remove(&mut self, id: u32) {
+        self.session.core.remove(id);
+    }
+
+    /// As `CalibratedTracker.update`; `ground` is the feet pixel here and `pxPerMetre` the scale.
+    #[wasm_bindgen(unchecked_return_type = "CalibratedPerson[]")]
+    pub fn update(&mut self, frame: JsFrame, timestamp_ms: f64) -> Result<JsValue, JsError> {
+        self.session.update(frame, timestamp_ms)
+    }
+
+    /// Forgets every person and the background model; ids keep counting up.
+    pub fn reset(&mut self) {
+        self.session.core.reset();
+    }
+
+    /// Milliseconds the last `update()` took.
+    #[wasm_bindgen(getter, js_name = lastMs)]
+    pub fn last_ms(&self) -> f64 {
+        self.session.last_ms
+    }
+
+    /// People tracked.
+    #[wasm_bindgen(getter, js_name = personCount)]
+    pub fn person_count(&self) -> usize {
+        self.session.core.people().len()
     }
 }

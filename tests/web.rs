@@ -402,3 +402,38 @@ fn the_calibrated_tracker_runs_in_the_browser_and_rejects_bad_input() {
     let e = CalibratedTracker::from_bytes(&torus[..100], &walk_calibration(true), None).err().expect("accepted");
     assert!(!message(e).is_empty());
 }
+
+/// The image-plane particle filter (no calibration) runs in the browser: a person started at a
+/// feet pixel keeps an id, a feet estimate near the start and a positive scale; bad input throws.
+#[wasm_bindgen_test]
+fn the_image_plane_tracker_runs_in_the_browser_and_rejects_bad_input() {
+    use cascade_pose::wasm::ImagePlaneTracker;
+    let torus = include_bytes!("../models/torus-v1.bin");
+    let opts: js_sys::Object = options(r#"{"particles": 200, "seed": 4}"#).unchecked_into();
+    let mut t = ImagePlaneTracker::from_bytes(torus, Some(opts)).unwrap();
+    assert!(t.add_person(150.0, 200.0, 0.0, 1.0, 0.5, 3.0).is_err(), "a zero scale is refused");
+    assert_eq!(t.add_person(150.0, 200.0, 50.0, 1.5, 0.8, 3.0).unwrap(), 1);
+    let object = |shift: usize| {
+        use js_sys::{Object, Reflect, Uint8ClampedArray};
+        let f = Object::new();
+        Reflect::set(&f, &"data".into(), &Uint8ClampedArray::from(&frame(320, 240, shift)[..])).unwrap();
+        Reflect::set(&f, &"width".into(), &320u32.into()).unwrap();
+        Reflect::set(&f, &"height".into(), &240u32.into()).unwrap();
+        f.unchecked_into::<cascade_pose::wasm::JsFrame>()
+    };
+    let mut people = JsValue::UNDEFINED;
+    for k in 0..4 {
+        people = t.update(object(k), 40.0 * k as f64).unwrap();
+    }
+    let people: js_sys::Array = people.unchecked_into();
+    assert_eq!(people.length(), 1);
+    let p = people.get(0);
+    let get = |o: &JsValue, k: &str| js_sys::Reflect::get(o, &k.into()).unwrap();
+    let feet: js_sys::Array = get(&p, "ground").unchecked_into();
+    let (x, y) = (feet.get(0).as_f64().unwrap(), feet.get(1).as_f64().unwrap());
+    assert!((x - 150.0).hypot(y - 200.0) < 40.0, "feet ({x}, {y}) far from the start");
+    assert!(get(&p, "pxPerMetre").as_f64().unwrap() > 20.0);
+    assert_eq!(js_sys::Array::from(&get(&p, "keypoints")).length(), 13);
+    assert!(t.update(object(0), 0.0).is_err(), "a timestamp that goes back throws");
+    assert_eq!(t.person_count(), 1);
+}
