@@ -326,6 +326,16 @@ fn the_calibration_binding_validates_documents_through_the_core() {
     assert!(message("{}").contains("calibration"), "{}", message("{}"));
 }
 
+/// `frame(w, h, shift)` as the `{data, width, height}` object JS passes to the trackers.
+fn frame_object(w: usize, h: usize, shift: usize) -> cascade_pose::wasm::JsFrame {
+    use js_sys::{Object, Reflect, Uint8ClampedArray};
+    let f = Object::new();
+    Reflect::set(&f, &"data".into(), &Uint8ClampedArray::from(&frame(w, h, shift)[..])).unwrap();
+    Reflect::set(&f, &"width".into(), &(w as u32).into()).unwrap();
+    Reflect::set(&f, &"height".into(), &(h as u32).into()).unwrap();
+    f.unchecked_into()
+}
+
 /// The calibration document of the rendered walks' camera (35° down, 10 m, f = 480 px, 384x288):
 /// ground points and, with `heads`, head points at 1.7 m.
 fn walk_calibration(heads: bool) -> String {
@@ -361,14 +371,7 @@ fn the_calibrated_tracker_runs_in_the_browser_and_rejects_bad_input() {
     let mut t = CalibratedTracker::from_bytes(torus, &walk_calibration(true), Some(opts)).unwrap();
     let id = t.add_person(0.0, 0.0, 1.5, 0.8, 0.2).unwrap();
     assert_eq!(id, 1);
-    let object = |shift: usize| {
-        use js_sys::{Object, Reflect, Uint8ClampedArray};
-        let f = Object::new();
-        Reflect::set(&f, &"data".into(), &Uint8ClampedArray::from(&frame(384, 288, shift)[..])).unwrap();
-        Reflect::set(&f, &"width".into(), &384u32.into()).unwrap();
-        Reflect::set(&f, &"height".into(), &288u32.into()).unwrap();
-        f.unchecked_into::<cascade_pose::wasm::JsFrame>()
-    };
+    let object = |shift: usize| frame_object(384, 288, shift);
     let mut people = JsValue::UNDEFINED;
     for k in 0..4 {
         people = t.update(object(2 * k), 40.0 * k as f64).unwrap();
@@ -413,14 +416,7 @@ fn the_image_plane_tracker_runs_in_the_browser_and_rejects_bad_input() {
     let mut t = ImagePlaneTracker::from_bytes(torus, Some(opts)).unwrap();
     assert!(t.add_person(150.0, 200.0, 0.0, 1.0, 0.5, 3.0).is_err(), "a zero scale is refused");
     assert_eq!(t.add_person(150.0, 200.0, 50.0, 1.5, 0.8, 3.0).unwrap(), 1);
-    let object = |shift: usize| {
-        use js_sys::{Object, Reflect, Uint8ClampedArray};
-        let f = Object::new();
-        Reflect::set(&f, &"data".into(), &Uint8ClampedArray::from(&frame(320, 240, shift)[..])).unwrap();
-        Reflect::set(&f, &"width".into(), &320u32.into()).unwrap();
-        Reflect::set(&f, &"height".into(), &240u32.into()).unwrap();
-        f.unchecked_into::<cascade_pose::wasm::JsFrame>()
-    };
+    let object = |shift: usize| frame_object(320, 240, shift);
     let mut people = JsValue::UNDEFINED;
     for k in 0..4 {
         people = t.update(object(k), 40.0 * k as f64).unwrap();

@@ -62,7 +62,8 @@ pub struct Evidence {
     options: EvidenceOptions,
     width: usize,
     height: usize,
-    frames: u64,
+    /// Whether a frame has set up the background model.
+    initialised: bool,
     mean: Vec<f32>,
     var: Vec<f32>,
     foreground: Vec<u8>,
@@ -84,7 +85,7 @@ impl Evidence {
             options,
             width: 0,
             height: 0,
-            frames: 0,
+            initialised: false,
             mean: Vec::new(),
             var: Vec::new(),
             foreground: Vec::new(),
@@ -95,7 +96,7 @@ impl Evidence {
 
     /// Forgets the background (the next frame starts a new model).
     pub fn reset(&mut self) {
-        self.frames = 0;
+        self.initialised = false;
     }
 
     /// Frame width of the last update.
@@ -148,11 +149,11 @@ impl Evidence {
             self.foreground.resize(w * h, 0);
             self.distance.resize(w * h, 0.0);
             self.scratch.resize(w * h, 0);
-            self.frames = 0;
+            self.initialised = false;
         }
         let o = self.options;
         let data = frame.data();
-        if self.frames == 0 {
+        if !self.initialised {
             for (i, &v) in data.iter().enumerate() {
                 self.mean[i] = f32::from(v);
                 self.var[i] = o.min_sd * o.min_sd;
@@ -171,7 +172,7 @@ impl Evidence {
                 self.var[i] += r * (d * d - self.var[i]);
             }
         }
-        self.frames += 1;
+        self.initialised = true;
         // Edges: seeds of the distance transform.
         let t2 = (2.0 * o.edge_threshold).powi(2);
         for y in 0..h {

@@ -532,14 +532,6 @@ impl ParticleTracker {
         Ok(id)
     }
 
-    /// The viewpoint θ of a person at (x, y) heading `heading_rad` (the world angle of their facing
-    /// direction): ∠c − ψ.
-    /// `None` in the image plane.
-    pub fn viewpoint_of(&self, x: f32, y: f32, heading_rad: f32) -> Option<f32> {
-        let c = self.camera.as_ref()?.centre();
-        Some(wrap_angle((c[1] - y).atan2(c[0] - x) - heading_rad))
-    }
-
     /// Where particle `p` moves when it walks: the unit ground direction it faces in a calibrated
     /// scene, (−sin θ, ½ cos θ) in the image plane (the image side it faces, and down the image,
     /// foreshortened, when it faces the camera), and the units of its position per metre (1, or
@@ -572,9 +564,9 @@ impl ParticleTracker {
         }
     }
 
-    /// Projects the silhouette of `p` (landmarks then joints) into `points`; returns the person's
-    /// image height in pixels, or `None` if the feet are behind the camera.
-    fn project(&self, p: &Particle, silhouette: &mut [f32], points: &mut [[f32; 2]]) -> Option<f32> {
+    /// Projects the silhouette of `p` (landmarks then joints) into `points`; returns the feet's
+    /// pixel and the person's image height in pixels, or `None` if the feet are behind the camera.
+    fn project(&self, p: &Particle, silhouette: &mut [f32], points: &mut [[f32; 2]]) -> Option<([f32; 2], f32)> {
         let view = self.model.nearest_view(p.theta);
         self.silhouette(view, p.mu, silhouette);
         let head_h = silhouette[2 * (self.model.landmarks() + self.head_joint) + 1].max(0.5);
@@ -583,7 +575,7 @@ impl ParticleTracker {
             for (pt, uh) in points.iter_mut().zip(silhouette.chunks_exact(2)) {
                 *pt = [p.x + uh[0] * p.ppm, p.y - uh[1] * p.ppm];
             }
-            return Some(head_h * p.ppm);
+            return Some(([p.x, p.y], head_h * p.ppm));
         };
         let c = camera.centre();
         let to_camera = (c[1] - p.y).atan2(c[0] - p.x);
@@ -621,7 +613,7 @@ impl ParticleTracker {
                 }
             }
         }
-        Some(height_px)
+        Some((feet, height_px))
     }
 
     /// log p(I | χ) of one particle, `-inf` where it is invalid.
@@ -630,15 +622,11 @@ impl ParticleTracker {
         if !o.valid_ground.is_empty() && !inside(&o.valid_ground, p.x, p.y) {
             return f32::NEG_INFINITY;
         }
-        let Some(height) = self.project(p, &mut scratch.silhouette, &mut scratch.points) else {
+        let Some((feet, height)) = self.project(p, &mut scratch.silhouette, &mut scratch.points) else {
             return f32::NEG_INFINITY;
         };
         let (w, h) = (self.evidence.width() as f32, self.evidence.height() as f32);
-        let feet = match &self.camera {
-            Some(camera) => camera.project(p.x, p.y, 0.0),
-            None => Some([p.x, p.y]),
-        };
-        let feet_in = feet.is_some_and(|f| f[0] >= 0.0 && f[1] >= 0.0 && f[0] < w && f[1] < h);
+        let feet_in = feet[0] >= 0.0 && feet[1] >= 0.0 && feet[0] < w && feet[1] < h;
         if !feet_in || height.is_nan() || height <= 4.0 {
             return f32::NEG_INFINITY;
         }

@@ -188,15 +188,19 @@ pub fn eval_tracker(args: &[String]) -> Result<(), String> {
 
     // Homographic and similarity alignment in the calibrated scene, then the image-plane mode (no
     // calibration: similarity by construction).
-    let alignments = [Alignment::Homography, Alignment::Similarity, Alignment::Similarity];
-    let mode_name = ["homography", "similarity", "image plane"];
+    // (name, alignment, in the image plane).
+    let modes = [
+        ("homography", Alignment::Homography, false),
+        ("similarity", Alignment::Similarity, false),
+        ("image plane", Alignment::Similarity, true),
+    ];
     // results[alignment][count] = runs over all sequences.
-    let mut results: Vec<Vec<Vec<RunResult>>> = vec![vec![Vec::new(); counts.len()]; alignments.len()];
-    let jobs: Vec<(usize, usize, usize, usize)> = (0..alignments.len())
+    let mut results: Vec<Vec<Vec<RunResult>>> = vec![vec![Vec::new(); counts.len()]; modes.len()];
+    let sequences = scenes.len();
+    let jobs: Vec<(usize, usize, usize, usize)> = (0..modes.len())
         .flat_map(|a| {
-            (0..counts.len()).flat_map(move |c| (0..6).flat_map(move |s| (0..runs).map(move |r| (a, c, s, r))))
+            (0..counts.len()).flat_map(move |c| (0..sequences).flat_map(move |s| (0..runs).map(move |r| (a, c, s, r))))
         })
-        .filter(|&(_, _, s, _)| s < scenes.len())
         .collect();
     let out = std::sync::Mutex::new(Vec::new());
     let next = std::sync::atomic::AtomicUsize::new(0);
@@ -208,12 +212,12 @@ pub fn eval_tracker(args: &[String]) -> Result<(), String> {
                 let Some(&(a, c, s, r)) = jobs.get(j) else { break };
                 let options = ParticleOptions {
                     particles: counts[c],
-                    alignment: alignments[a],
+                    alignment: modes[a].1,
                     viterbi: counts[c] <= viterbi_max,
                     seed: 1000 + r as u64,
                     ..ParticleOptions::default()
                 };
-                let result = run(&model, &scenes[s].0, scenes[s].1, options, a == 2);
+                let result = run(&model, &scenes[s].0, scenes[s].1, options, modes[a].2);
                 let mut o = out.lock().unwrap_or_else(|p| p.into_inner());
                 o.push(((a, c, s, r), result));
                 bar("tracking", o.len(), jobs.len());
@@ -242,7 +246,7 @@ pub fn eval_tracker(args: &[String]) -> Result<(), String> {
         };
         println!("| {n} | {} | {} | {} |", cell(0), cell(1), cell(2));
     }
-    for (a, name) in mode_name.iter().enumerate() {
+    for (a, (name, _, _)) in modes.iter().enumerate() {
         println!("\n2D pose error, RMS over the 13 joints in pixels (people about 90 px tall), {name}");
         println!("(thesis table 5.4 and fig. 5.8b), mean over frames and runs:\n");
         println!("| particles | best particle | MC mean | MAP | Viterbi | Viterbi weighted |");
